@@ -1,0 +1,12 @@
+# Benchmarks: OpenBLAS is the reference only here, never in the library.
+find_package(BLAS)
+file(GLOB SEMM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src ${SEMM_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE semm::semm)
+  if(BLAS_FOUND)
+    target_link_libraries(${name} PRIVATE ${BLAS_LIBRARIES})
+    target_compile_definitions(${name} PRIVATE SEMM_HAVE_BLAS=1)
+  endif()
+endforeach()

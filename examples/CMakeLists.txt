@@ -1,0 +1,16 @@
+# The examples are consumers of the library: they use only the semm::semm target,
+# exactly as a program outside the tree does after find_package(semm).
+cmake_minimum_required(VERSION 3.18)
+if(NOT TARGET semm::semm)
+  project(semm_examples LANGUAGES CXX)
+  set(CMAKE_CXX_STANDARD 17)
+  find_package(semm REQUIRED)
+endif()
+file(GLOB SEMM_EXAMPLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src ${SEMM_EXAMPLE_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  string(REPLACE "_" "-" exe ${name})
+  add_executable(${exe} ${src})
+  target_link_libraries(${exe} PRIVATE semm::semm)
+  install(TARGETS ${exe} RUNTIME DESTINATION bin)
+endforeach()

@@ -1,0 +1,30 @@
+// Raw (non-differentiable) 2-D convolution primitives on device buffers, NCHW, zero padding,
+// PyTorch cross-correlation semantics. The differentiable conv2d / conv_transpose2d /
+// conv2d_weight_grad ops are built from exactly these three.
+#pragma once
+#include "host/runtime.h"
+
+namespace semm {
+
+struct ConvDesc {
+  int N = 0, C = 0, H = 0, W = 0;  // input
+  int O = 0, kh = 0, kw = 0;       // weight (O, C, kh, kw)
+  int stride = 1, pad = 0;         // symmetric zero padding
+  int OH = 0, OW = 0;              // output; OH = (H + 2*pad - kh) / stride + 1
+};
+ConvDesc make_conv_desc(int N, int C, int H, int W, int O, int kh, int kw, int stride, int pad);
+
+// y[N,O,OH,OW] = conv(x[N,C,H,W], w[O,C,kh,kw])
+void conv2d_forward_raw(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);
+// gx[N,C,H,W] = adjoint of the forward w.r.t. x applied to gy[N,O,OH,OW] (a transposed convolution)
+void conv2d_backward_data_raw(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
+// gw[O,C,kh,kw] = sum_n gy_n (x) x_n   (adjoint w.r.t. the weight)
+void conv2d_backward_weight_raw(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw);
+
+// Fast CPU-shaped direct kernels (cl/conv_direct_cpu.cl). Each returns false when it does not
+// handle the case (then the caller falls back to im2col + GEMM).
+bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);
+bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
+bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw);
+
+}  // namespace semm

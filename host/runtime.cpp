@@ -1,0 +1,337 @@
+#include "host/runtime.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+
+namespace semm {
+namespace detail {
+const std::map<std::string, std::string>& embedded_kernels();
+}
+
+const char* cl_error_name(cl_int code) {
+  switch (code) {
+#define E(x) \
+  case x:    \
+    return #x;
+    E(CL_SUCCESS) E(CL_DEVICE_NOT_FOUND) E(CL_DEVICE_NOT_AVAILABLE) E(CL_COMPILER_NOT_AVAILABLE)
+    E(CL_MEM_OBJECT_ALLOCATION_FAILURE) E(CL_OUT_OF_RESOURCES) E(CL_OUT_OF_HOST_MEMORY)
+    E(CL_PROFILING_INFO_NOT_AVAILABLE) E(CL_MEM_COPY_OVERLAP) E(CL_IMAGE_FORMAT_MISMATCH)
+    E(CL_IMAGE_FORMAT_NOT_SUPPORTED) E(CL_BUILD_PROGRAM_FAILURE) E(CL_MAP_FAILURE)
+    E(CL_MISALIGNED_SUB_BUFFER_OFFSET) E(CL_EXEC_STATUS_ERROR_FOR_EVENTS_IN_WAIT_LIST)
+    E(CL_COMPILE_PROGRAM_FAILURE) E(CL_LINKER_NOT_AVAILABLE) E(CL_LINK_PROGRAM_FAILURE)
+    E(CL_DEVICE_PARTITION_FAILED) E(CL_KERNEL_ARG_INFO_NOT_AVAILABLE) E(CL_INVALID_VALUE)
+    E(CL_INVALID_DEVICE_TYPE) E(CL_INVALID_PLATFORM) E(CL_INVALID_DEVICE) E(CL_INVALID_CONTEXT)
+    E(CL_INVALID_QUEUE_PROPERTIES) E(CL_INVALID_COMMAND_QUEUE) E(CL_INVALID_HOST_PTR)
+    E(CL_INVALID_MEM_OBJECT) E(CL_INVALID_IMAGE_FORMAT_DESCRIPTOR) E(CL_INVALID_IMAGE_SIZE)
+    E(CL_INVALID_SAMPLER) E(CL_INVALID_BINARY) E(CL_INVALID_BUILD_OPTIONS) E(CL_INVALID_PROGRAM)
+    E(CL_INVALID_PROGRAM_EXECUTABLE) E(CL_INVALID_KERNEL_NAME) E(CL_INVALID_KERNEL_DEFINITION)
+    E(CL_INVALID_KERNEL) E(CL_INVALID_ARG_INDEX) E(CL_INVALID_ARG_VALUE) E(CL_INVALID_ARG_SIZE)
+    E(CL_INVALID_KERNEL_ARGS) E(CL_INVALID_WORK_DIMENSION) E(CL_INVALID_WORK_GROUP_SIZE)
+    E(CL_INVALID_WORK_ITEM_SIZE) E(CL_INVALID_GLOBAL_OFFSET) E(CL_INVALID_EVENT_WAIT_LIST)
+    E(CL_INVALID_EVENT) E(CL_INVALID_OPERATION) E(CL_INVALID_GL_OBJECT) E(CL_INVALID_BUFFER_SIZE)
+    E(CL_INVALID_MIP_LEVEL) E(CL_INVALID_GLOBAL_WORK_SIZE) E(CL_INVALID_PROPERTY)
+    E(CL_INVALID_IMAGE_DESCRIPTOR) E(CL_INVALID_COMPILER_OPTIONS) E(CL_INVALID_LINKER_OPTIONS)
+    E(CL_INVALID_DEVICE_PARTITION_COUNT)
+#undef E
+    default:
+      return "CL_UNKNOWN_ERROR";
+  }
+}
+
+ClError::ClError(const std::string& call, cl_int code, const std::string& detail)
+    : std::runtime_error(call + " failed: " + cl_error_name(code) + " (" + std::to_string(code) + ")" +
+                         (detail.empty() ? "" : "\n" + detail)),
+      code_(code) {}
+
+static std::string device_string(cl_device_id d, cl_device_info what) {
+  size_t n = 0;
+  cl_check(clGetDeviceInfo(d, what, 0, nullptr, &n), "clGetDeviceInfo");
+  std::string s(n, '\0');
+  cl_check(clGetDeviceInfo(d, what, n, s.data(), nullptr), "clGetDeviceInfo");
+  while (!s.empty() && s.back() == '\0') s.pop_back();
+  return s;
+}
+
+static std::vector<cl_platform_id> platforms() {
+  cl_uint n = 0;
+  cl_int err = clGetPlatformIDs(0, nullptr, &n);
+  if (err == -1001 /* CL_PLATFORM_NOT_FOUND_KHR */ || n == 0) return {};
+  cl_check(err, "clGetPlatformIDs");
+  std::vector<cl_platform_id> p(n);
+  cl_check(clGetPlatformIDs(n, p.data(), nullptr), "clGetPlatformIDs");
+  return p;
+}
+
+static std::vector<cl_device_id> devices_of(cl_platform_id p) {
+  cl_uint n = 0;
+  cl_int err = clGetDeviceIDs(p, CL_DEVICE_TYPE_ALL, 0, nullptr, &n);
+  if (err == CL_DEVICE_NOT_FOUND || n == 0) return {};
+  cl_check(err, "clGetDeviceIDs");
+  std::vector<cl_device_id> d(n);
+  cl_check(clGetDeviceIDs(p, CL_DEVICE_TYPE_ALL, n, d.data(), nullptr), "clGetDeviceIDs");
+  return d;
+}
+
+static DeviceInfo query(cl_platform_id p, cl_device_id d, int pi, int di) {
+  DeviceInfo info;
+  info.platform = pi;
+  info.device = di;
+  size_t n = 0;
+  cl_check(clGetPlatformInfo(p, CL_PLATFORM_NAME, 0, nullptr, &n), "clGetPlatformInfo");
+  std::string pn(n, '\0');
+  cl_check(clGetPlatformInfo(p, CL_PLATFORM_NAME, n, pn.data(), nullptr), "clGetPlatformInfo");
+  while (!pn.empty() && pn.back() == '\0') pn.pop_back();
+  info.platform_name = pn;
+  info.name = device_string(d, CL_DEVICE_NAME);
+  info.vendor = device_string(d, CL_DEVICE_VENDOR);
+  info.driver_version = device_string(d, CL_DRIVER_VERSION);
+  info.version = device_string(d, CL_DEVICE_VERSION);
+  cl_device_type t = 0;
+  cl_check(clGetDeviceInfo(d, CL_DEVICE_TYPE, sizeof(t), &t, nullptr), "clGetDeviceInfo");
+  info.is_gpu = (t & CL_DEVICE_TYPE_GPU) != 0;
+  info.is_cpu = (t & CL_DEVICE_TYPE_CPU) != 0;
+  cl_ulong gm = 0, ma = 0;
+  cl_check(clGetDeviceInfo(d, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof(gm), &gm, nullptr), "clGetDeviceInfo");
+  cl_check(clGetDeviceInfo(d, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof(ma), &ma, nullptr), "clGetDeviceInfo");
+  info.global_mem = gm;
+  info.max_alloc = ma;
+  cl_check(clGetDeviceInfo(d, CL_DEVICE_MAX_WORK_GROUP_SIZE, sizeof(size_t), &info.max_work_group, nullptr),
+           "clGetDeviceInfo");
+  cl_uint cu = 0;
+  cl_check(clGetDeviceInfo(d, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof(cu), &cu, nullptr), "clGetDeviceInfo");
+  info.compute_units = int(cu);
+  return info;
+}
+
+std::vector<DeviceInfo> list_devices() {
+  std::vector<DeviceInfo> out;
+  auto ps = platforms();
+  for (size_t pi = 0; pi < ps.size(); ++pi) {
+    auto ds = devices_of(ps[pi]);
+    for (size_t di = 0; di < ds.size(); ++di) out.push_back(query(ps[pi], ds[di], int(pi), int(di)));
+  }
+  return out;
+}
+
+std::string describe(const DeviceInfo& d) {
+  std::ostringstream s;
+  s << d.platform << ":" << d.device << "  " << d.name << "  [" << (d.is_gpu ? "GPU" : d.is_cpu ? "CPU" : "other")
+    << ", " << d.platform_name << ", driver " << d.driver_version << ", " << d.compute_units << " CU, "
+    << (d.global_mem >> 20) << " MiB]";
+  return s.str();
+}
+
+static std::string lower(std::string s) {
+  for (auto& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// Resolves a device spec: "" (first GPU, else first CPU/any), "P:D", "gpu", "cpu", or a name substring.
+static DeviceInfo choose(const std::vector<DeviceInfo>& all, const std::string& spec) {
+  if (all.empty()) throw std::runtime_error("no OpenCL device found (is an ICD such as pocl-opencl-icd installed?)");
+  auto colon = spec.find(':');
+  if (colon != std::string::npos && colon > 0 && std::all_of(spec.begin(), spec.end(), [](char c) {
+        return std::isdigit(static_cast<unsigned char>(c)) || c == ':';
+      })) {
+    int p = std::stoi(spec.substr(0, colon)), d = std::stoi(spec.substr(colon + 1));
+    for (auto& x : all)
+      if (x.platform == p && x.device == d) return x;
+    throw std::runtime_error("SEMM_DEVICE=" + spec + ": no such platform:device (see semm-devices)");
+  }
+  std::string s = lower(spec);
+  if (s.empty() || s == "gpu") {
+    for (auto& x : all)
+      if (x.is_gpu) return x;
+    if (s == "gpu") throw std::runtime_error("SEMM_DEVICE=gpu: no GPU OpenCL device found");
+    for (auto& x : all)
+      if (x.is_cpu) return x;
+    return all.front();
+  }
+  if (s == "cpu") {
+    for (auto& x : all)
+      if (x.is_cpu) return x;
+    throw std::runtime_error("SEMM_DEVICE=cpu: no CPU OpenCL device found");
+  }
+  for (auto& x : all)
+    if (lower(x.name).find(s) != std::string::npos || lower(x.platform_name).find(s) != std::string::npos) return x;
+  throw std::runtime_error("SEMM_DEVICE=" + spec + ": no device name or platform contains it (see semm-devices)");
+}
+
+static std::unique_ptr<Runtime>& instance() {
+  static std::unique_ptr<Runtime> rt;
+  return rt;
+}
+
+Runtime& Runtime::get() {
+  auto& rt = instance();
+  if (!rt) {
+    const char* env = std::getenv("SEMM_DEVICE");
+    rt.reset(new Runtime(env ? env : ""));
+  }
+  return *rt;
+}
+
+Runtime& Runtime::init(const std::string& spec) {
+  auto& rt = instance();
+  rt.reset();
+  rt.reset(new Runtime(spec));
+  return *rt;
+}
+
+Runtime::Runtime(const std::string& spec) {
+  auto all = list_devices();
+  info_ = choose(all, spec);
+  platform_ = platforms()[size_t(info_.platform)];
+  dev_ = devices_of(platform_)[size_t(info_.device)];
+  cl_int err = CL_SUCCESS;
+  ctx_ = clCreateContext(nullptr, 1, &dev_, nullptr, nullptr, &err);
+  cl_check(err, "clCreateContext");
+  queue_ = clCreateCommandQueue(ctx_, dev_, 0, &err);
+  cl_check(err, "clCreateCommandQueue");
+  flavor_ = info_.is_gpu ? KernelFlavor::Gpu : KernelFlavor::Cpu;
+  if (const char* k = std::getenv("SEMM_KERNELS")) {
+    std::string v = lower(k);
+    if (v == "cpu") flavor_ = KernelFlavor::Cpu;
+    else if (v == "gpu") flavor_ = KernelFlavor::Gpu;
+    else if (!v.empty()) throw std::runtime_error("SEMM_KERNELS must be 'cpu' or 'gpu', got '" + std::string(k) + "'");
+  }
+  const char* quiet = std::getenv("SEMM_QUIET");
+  verbose_ = !(quiet && *quiet && std::string(quiet) != "0");
+  if (verbose_)
+    std::fprintf(stderr, "semm: OpenCL device %s, %s kernels\n", describe(info_).c_str(),
+                 flavor_ == KernelFlavor::Cpu ? "cpu-shaped" : "gpu-shaped");
+}
+
+Runtime::~Runtime() {
+  if (queue_) clFinish(queue_);
+  for (auto& k : kernels_) clReleaseKernel(k.second);
+  for (auto& p : programs_) clReleaseProgram(p.second);
+  empty_cache();
+  if (queue_) clReleaseCommandQueue(queue_);
+  if (ctx_) clReleaseContext(ctx_);
+}
+
+cl_program Runtime::program(const std::string& name, const std::string& options) {
+  std::string key = info_.name + "|" + info_.driver_version + "|" + name + "|" + options;
+  auto it = programs_.find(key);
+  if (it != programs_.end()) return it->second;
+  auto& src = detail::embedded_kernels();
+  auto s = src.find(name);
+  if (s == src.end()) throw std::runtime_error("no embedded kernel source cl/" + name + ".cl");
+  const char* text = s->second.c_str();
+  size_t len = s->second.size();
+  cl_int err = CL_SUCCESS;
+  cl_program p = clCreateProgramWithSource(ctx_, 1, &text, &len, &err);
+  cl_check(err, "clCreateProgramWithSource");
+  std::string opts = "-cl-std=CL1.2 " + options;
+  err = clBuildProgram(p, 1, &dev_, opts.c_str(), nullptr, nullptr);
+  if (err != CL_SUCCESS) {
+    size_t n = 0;
+    clGetProgramBuildInfo(p, dev_, CL_PROGRAM_BUILD_LOG, 0, nullptr, &n);
+    std::string log(n, '\0');
+    clGetProgramBuildInfo(p, dev_, CL_PROGRAM_BUILD_LOG, n, log.data(), nullptr);
+    clReleaseProgram(p);
+    throw ClError("clBuildProgram(cl/" + name + ".cl, \"" + opts + "\")", err, "build log:\n" + log);
+  }
+  programs_[key] = p;
+  return p;
+}
+
+cl_kernel Runtime::kernel(const std::string& prog, const std::string& name, const std::string& options) {
+  std::string key = prog + "|" + options + "|" + name;
+  auto it = kernels_.find(key);
+  if (it != kernels_.end()) return it->second;
+  cl_program p = program(prog, options);
+  cl_int err = CL_SUCCESS;
+  cl_kernel k = clCreateKernel(p, name.c_str(), &err);
+  if (err != CL_SUCCESS) throw ClError("clCreateKernel(" + name + " in cl/" + prog + ".cl)", err);
+  kernels_[key] = k;
+  return k;
+}
+
+Buffer::~Buffer() {
+  if (instance()) instance()->release_to_pool(mem_, bytes_);
+}
+
+// Sizes are rounded to coarse classes so freed buffers are reused across slightly different shapes.
+static size_t size_class(size_t bytes) {
+  if (bytes <= 4096) return 4096;
+  size_t c = 4096;
+  while (c < bytes) c = c + std::max<size_t>(c / 4, 4096);
+  return c;
+}
+
+BufferPtr Runtime::alloc(size_t bytes) {
+  size_t cls = size_class(std::max<size_t>(bytes, 4));
+  {
+    std::lock_guard<std::mutex> lock(pool_mu_);
+    auto it = pool_.find(cls);
+    if (it != pool_.end()) {
+      cl_mem m = it->second;
+      pool_.erase(it);
+      stats_.cached -= cls;
+      stats_.in_use += cls;
+      stats_.peak_in_use = std::max(stats_.peak_in_use, stats_.in_use);
+      stats_.reuses++;
+      return std::make_shared<Buffer>(m, cls);
+    }
+  }
+  cl_int err = CL_SUCCESS;
+  cl_mem m = clCreateBuffer(ctx_, CL_MEM_READ_WRITE, cls, nullptr, &err);
+  if (err == CL_MEM_OBJECT_ALLOCATION_FAILURE || err == CL_OUT_OF_RESOURCES) {
+    empty_cache();  // give cached buffers back and retry once
+    m = clCreateBuffer(ctx_, CL_MEM_READ_WRITE, cls, nullptr, &err);
+  }
+  if (err != CL_SUCCESS)
+    throw ClError("clCreateBuffer(" + std::to_string(cls) + " bytes)", err,
+                  "device memory in use: " + std::to_string(stats_.in_use >> 20) + " MiB");
+  std::lock_guard<std::mutex> lock(pool_mu_);
+  stats_.in_use += cls;
+  stats_.peak_in_use = std::max(stats_.peak_in_use, stats_.in_use);
+  stats_.allocations++;
+  return std::make_shared<Buffer>(m, cls);
+}
+
+void Runtime::release_to_pool(cl_mem mem, size_t bytes) {
+  std::lock_guard<std::mutex> lock(pool_mu_);
+  pool_.emplace(bytes, mem);
+  stats_.in_use -= bytes;
+  stats_.cached += bytes;
+}
+
+void Runtime::empty_cache() {
+  std::lock_guard<std::mutex> lock(pool_mu_);
+  for (auto& b : pool_) clReleaseMemObject(b.second);
+  pool_.clear();
+  stats_.cached = 0;
+}
+
+MemoryStats Runtime::memory() const {
+  std::lock_guard<std::mutex> lock(pool_mu_);
+  return stats_;
+}
+void Runtime::reset_peak() {
+  std::lock_guard<std::mutex> lock(pool_mu_);
+  stats_.peak_in_use = stats_.in_use;
+}
+
+void Runtime::finish() { cl_check(clFinish(queue_), "clFinish"); }
+void Runtime::flush() { cl_check(clFlush(queue_), "clFlush"); }
+
+void enqueue(cl_kernel k, const std::vector<size_t>& global, const std::vector<size_t>& local) {
+  auto& rt = Runtime::get();
+  for (size_t g : global)
+    if (g == 0) return;  // empty tensors: nothing to do
+  cl_int err = clEnqueueNDRangeKernel(rt.queue(), k, cl_uint(global.size()), nullptr, global.data(),
+                                      local.empty() ? nullptr : local.data(), 0, nullptr, nullptr);
+  if (err != CL_SUCCESS) {
+    char name[128] = {0};
+    clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof(name) - 1, name, nullptr);
+    throw ClError(std::string("clEnqueueNDRangeKernel(") + name + ")", err);
+  }
+}
+
+}  // namespace semm

@@ -1,0 +1,143 @@
+// OpenCL runtime: device choice, checked calls, program cache, caching buffer allocator.
+#pragma once
+#ifndef CL_TARGET_OPENCL_VERSION
+#define CL_TARGET_OPENCL_VERSION 120
+#endif
+#include <CL/cl.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace semm {
+
+// Every failed OpenCL call throws this, naming the call and the error (e.g. CL_OUT_OF_RESOURCES).
+class ClError : public std::runtime_error {
+ public:
+  ClError(const std::string& call, cl_int code, const std::string& detail = "");
+  cl_int code() const { return code_; }
+
+ private:
+  cl_int code_;
+};
+
+const char* cl_error_name(cl_int code);
+inline void cl_check(cl_int err, const char* call) {
+  if (err != CL_SUCCESS) throw ClError(call, err);
+}
+
+struct DeviceInfo {
+  int platform = 0, device = 0;
+  std::string platform_name, name, vendor, driver_version, version;
+  bool is_gpu = false, is_cpu = false;
+  size_t global_mem = 0, max_alloc = 0, max_work_group = 0;
+  int compute_units = 0;
+};
+std::vector<DeviceInfo> list_devices();
+std::string describe(const DeviceInfo& d);
+
+// Which shape of kernels to use for GEMM / convolution: CPU-shaped (work-group size 1,
+// wide per-work-item register blocks, no barriers) or GPU-shaped (local-memory tiles).
+enum class KernelFlavor { Cpu, Gpu };
+
+// A device buffer from the pool. Returned to the pool (not released) when the last owner drops it.
+class Buffer {
+ public:
+  Buffer(cl_mem mem, size_t bytes) : mem_(mem), bytes_(bytes) {}
+  ~Buffer();
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+  cl_mem mem() const { return mem_; }
+  size_t bytes() const { return bytes_; }
+
+ private:
+  cl_mem mem_;
+  size_t bytes_;
+};
+using BufferPtr = std::shared_ptr<Buffer>;
+
+struct MemoryStats {
+  size_t in_use = 0, peak_in_use = 0, cached = 0, allocations = 0, reuses = 0;
+};
+
+class Runtime {
+ public:
+  // The process-wide runtime, created on first use from $SEMM_DEVICE / $SEMM_KERNELS.
+  static Runtime& get();
+  // Re-initialise on a given device spec ("<platform>:<device>", a name substring, "cpu", "gpu").
+  static Runtime& init(const std::string& device_spec);
+  ~Runtime();
+
+  cl_context context() const { return ctx_; }
+  cl_device_id device() const { return dev_; }
+  cl_command_queue queue() const { return queue_; }
+  const DeviceInfo& info() const { return info_; }
+  KernelFlavor flavor() const { return flavor_; }
+  void set_flavor(KernelFlavor f) { flavor_ = f; }
+  bool verbose() const { return verbose_; }
+
+  // A kernel from cl/<program>.cl built with the given -D options; built once per process
+  // per (device, driver, options) and cached.
+  cl_kernel kernel(const std::string& program, const std::string& name, const std::string& options = "");
+
+  BufferPtr alloc(size_t bytes);  // caching allocator: no clCreateBuffer per op in steady state
+  void release_to_pool(cl_mem mem, size_t bytes);
+  void empty_cache();
+  MemoryStats memory() const;
+  void reset_peak();
+
+  void finish();
+  void flush();
+
+ private:
+  explicit Runtime(const std::string& spec);
+  cl_program program(const std::string& name, const std::string& options);
+
+  cl_platform_id platform_ = nullptr;
+  cl_device_id dev_ = nullptr;
+  cl_context ctx_ = nullptr;
+  cl_command_queue queue_ = nullptr;
+  DeviceInfo info_;
+  KernelFlavor flavor_ = KernelFlavor::Cpu;
+  bool verbose_ = true;
+  std::map<std::string, cl_program> programs_;
+  std::map<std::string, cl_kernel> kernels_;
+  mutable std::mutex pool_mu_;
+  std::multimap<size_t, cl_mem> pool_;
+  MemoryStats stats_;
+};
+
+// Kernel-argument helpers: launch(k, {global...}, {local...}, args...).
+namespace detail {
+inline void set_arg(cl_kernel k, cl_uint i, cl_mem m) { cl_check(clSetKernelArg(k, i, sizeof(cl_mem), &m), "clSetKernelArg"); }
+inline void set_arg(cl_kernel k, cl_uint i, int v) { cl_check(clSetKernelArg(k, i, sizeof(int), &v), "clSetKernelArg"); }
+inline void set_arg(cl_kernel k, cl_uint i, unsigned v) { cl_check(clSetKernelArg(k, i, sizeof(unsigned), &v), "clSetKernelArg"); }
+inline void set_arg(cl_kernel k, cl_uint i, float v) { cl_check(clSetKernelArg(k, i, sizeof(float), &v), "clSetKernelArg"); }
+inline void set_arg(cl_kernel k, cl_uint i, long v) {
+  cl_long x = v;
+  cl_check(clSetKernelArg(k, i, sizeof(cl_long), &x), "clSetKernelArg");
+}
+inline void set_args(cl_kernel, cl_uint) {}
+template <class T, class... R>
+void set_args(cl_kernel k, cl_uint i, T v, R... rest) {
+  set_arg(k, i, v);
+  set_args(k, i + 1, rest...);
+}
+}  // namespace detail
+
+void enqueue(cl_kernel k, const std::vector<size_t>& global, const std::vector<size_t>& local);
+
+template <class... A>
+void launch(cl_kernel k, const std::vector<size_t>& global, const std::vector<size_t>& local, A... args) {
+  detail::set_args(k, 0, args...);
+  enqueue(k, global, local);
+}
+
+inline size_t round_up(size_t x, size_t m) { return (x + m - 1) / m * m; }
+
+}  // namespace semm

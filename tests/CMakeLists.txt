@@ -1,0 +1,18 @@
+find_package(doctest REQUIRED)
+# One executable per tests/test_*.cpp; each process gets its own PoCL kernel cache
+# (several processes sharing one cache can crash PoCL).
+file(GLOB SEMM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_library(semm_test_main STATIC test_main.cpp test_util.cpp)
+target_link_libraries(semm_test_main PUBLIC semm doctest::doctest)
+target_compile_definitions(semm_test_main PUBLIC SEMM_SHARED_DIR="${SEMM_SHARED_DIR}"
+  SEMM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SEMM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+foreach(src ${SEMM_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE semm_test_main)
+  target_compile_options(${name} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES
+    ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/${name};SEMM_SHARED=${SEMM_SHARED_DIR}"
+    TIMEOUT 1500)
+endforeach()

@@ -1,0 +1,23 @@
+#include "test_util.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+
+namespace semm::test {
+std::string shared_dir() {
+  const char* env = std::getenv("SEMM_SHARED");
+  std::string p = env && *env ? env : SEMM_SHARED_DIR;
+  std::error_code ec;
+  if (std::filesystem::is_directory(p, ec)) return p;
+  return "";
+}
+bool skip_without_shared(const char* what) {
+  if (!shared_dir().empty()) return false;
+  static std::set<std::string> said;
+  if (said.insert(what).second)
+    std::printf("SKIPPED (%s): ../shared is not present; set SEMM_SHARED to the folder with golden/ and data/\n", what);
+  return true;
+}
+}  // namespace semm::test
