@@ -41,6 +41,8 @@ file(GLOB SEMM_HEADERS CONFIGURE_DEPENDS
 
 add_library(semm ${SEMM_SOURCES} ${SEMM_EMBEDDED})
 add_library(semm::semm ALIAS semm)
+# the host RNG mirror must round exactly like cl/rng.cl (no FMA contraction)
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/host/rng.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_compile_definitions(semm PUBLIC CL_TARGET_OPENCL_VERSION=120)
 target_compile_options(semm PRIVATE -Wall -Wextra -Wno-unused-parameter -Wno-deprecated-declarations)
 target_include_directories(semm PUBLIC

@@ -1,0 +1,53 @@
+// im2col / col2im for the GEMM-based convolution (zero padding, PyTorch cross-correlation).
+// col has shape (G, K = C*kh*kw, P = OH*OW) for G images starting at image n0.
+// Each work-item writes `chunk` consecutive outputs (CPU: few long chunks; GPU: chunk 1).
+
+__kernel void im2col(long total, int chunk, __global const float* x, long n0, int C, int H, int W, int kh, int kw,
+                     int stride, int pad, int OH, int OW, __global float* col) {
+  long i0 = (long)get_global_id(0) * chunk;
+  long i1 = min(i0 + chunk, total);
+  const int P = OH * OW, K = C * kh * kw;
+  for (long i = i0; i < i1; ++i) {
+    int p = (int)(i % P);
+    long t = i / P;
+    int k = (int)(t % K);
+    long g = t / K;
+    int kx = k % kw, ky = (k / kw) % kh, c = k / (kw * kh);
+    int ox = p % OW, oy = p / OW;
+    int iy = oy * stride - pad + ky, ix = ox * stride - pad + kx;
+    float v = 0.f;
+    if (iy >= 0 && iy < H && ix >= 0 && ix < W) v = x[(((n0 + g) * C + c) * H + iy) * (long)W + ix];
+    col[i] = v;
+  }
+}
+
+// Gather adjoint of im2col: gx[n0+g, c, y, x] = sum of the col entries that read that pixel.
+__kernel void col2im(long total, int chunk, __global const float* col, long n0, int C, int H, int W, int kh, int kw,
+                     int stride, int pad, int OH, int OW, __global float* gx) {
+  long i0 = (long)get_global_id(0) * chunk;
+  long i1 = min(i0 + chunk, total);
+  const int P = OH * OW, K = C * kh * kw;
+  for (long i = i0; i < i1; ++i) {
+    int xx = (int)(i % W);
+    long t = i / W;
+    int yy = (int)(t % H);
+    t /= H;
+    int c = (int)(t % C);
+    long g = t / C;
+    float acc = 0.f;
+    for (int ky = 0; ky < kh; ++ky) {
+      int ny = yy + pad - ky;
+      if (ny < 0 || ny % stride) continue;
+      int oy = ny / stride;
+      if (oy >= OH) continue;
+      for (int kx = 0; kx < kw; ++kx) {
+        int nx = xx + pad - kx;
+        if (nx < 0 || nx % stride) continue;
+        int ox = nx / stride;
+        if (ox >= OW) continue;
+        acc += col[(g * K + (c * kh + ky) * kw + kx) * (long)P + oy * OW + ox];
+      }
+    }
+    gx[(n0 + g) * (long)C * H * W + ((long)c * H + yy) * W + xx] = acc;
+  }
+}

@@ -1,0 +1,72 @@
+// Elementwise kernels. Each work-item handles `chunk` consecutive elements: the CPU flavour
+// launches few work-items (work-group size 1) with long chunks that LLVM vectorises, the GPU
+// flavour one element per work-item in work-groups of 256. Broadcasting is over (N, C, S=H*W).
+
+enum { U_AFFINE = 0, U_CLAMP, U_SQRT, U_RSQRT, U_SQUARE, U_ABS, U_SOFTPLUS, U_SIGMOID, U_SIGN,
+       U_INRANGE, U_EXP, U_LOG, U_FILL };
+
+inline float unary_op(int op, float x, float a, float b) {
+  switch (op) {
+    case U_AFFINE: return x * a + b;
+    case U_CLAMP: return fmin(fmax(x, a), b);
+    case U_SQRT: return sqrt(x);
+    case U_RSQRT: return 1.0f / sqrt(x);
+    case U_SQUARE: return x * x;
+    case U_ABS: return fabs(x);
+    case U_SOFTPLUS: return x > 20.f ? x : log1p(exp(x));  // PyTorch threshold 20
+    case U_SIGMOID: return 1.f / (1.f + exp(-x));
+    case U_SIGN: return x > 0.f ? 1.f : (x < 0.f ? -1.f : 0.f);
+    case U_INRANGE: return (x >= a && x <= b) ? 1.f : 0.f;  // clamp's gradient mask (PyTorch: inclusive)
+    case U_EXP: return exp(x);
+    case U_LOG: return log(x);
+    default: return a;  // U_FILL
+  }
+}
+
+__kernel void unary(int op, long n, int chunk, __global const float* x, __global float* y, float a, float b) {
+  long i0 = (long)get_global_id(0) * chunk;
+  long i1 = min(i0 + chunk, n);
+  for (long i = i0; i < i1; ++i) y[i] = unary_op(op, x[i], a, b);
+}
+
+enum { B_ADD = 0, B_SUB, B_MUL, B_DIV, B_LRELU_GRAD };
+
+inline float binary_op(int op, float x, float y, float a, float b) {
+  switch (op) {
+    case B_ADD: return x + y;
+    case B_SUB: return x - y;
+    case B_MUL: return x * y;
+    case B_DIV: return x / y;
+    default: return y > 0.f ? x * a : x * b;  // leaky-ReLU backward: x = upstream grad, y = forward output
+  }
+}
+
+// out (N, C, S) contiguous; operand strides per axis (0 = broadcast).
+__kernel void binary(int op, long n, int chunk, int C, int S,
+                     __global const float* x, long xsN, long xsC, long xsS,
+                     __global const float* y, long ysN, long ysC, long ysS,
+                     __global float* out, float a, float b) {
+  long i0 = (long)get_global_id(0) * chunk;
+  long i1 = min(i0 + chunk, n);
+  if (i0 >= i1) return;
+  long s = i0 % S, t = i0 / S;
+  long c = t % C, nn = t / C;
+  for (long i = i0; i < i1; ++i) {
+    out[i] = binary_op(op, x[nn * xsN + c * xsC + s * xsS], y[nn * ysN + c * ysC + s * ysS], a, b);
+    if (++s == S) {
+      s = 0;
+      if (++c == C) { c = 0; ++nn; }
+    }
+  }
+}
+
+// y = act(x + bias[c]) with act = leaky ReLU (slope) times gain; x (N, C, S).
+__kernel void bias_lrelu(long n, int chunk, int C, int S, __global const float* x, __global const float* bias,
+                         int has_bias, float slope, float gain, __global float* y) {
+  long i0 = (long)get_global_id(0) * chunk;
+  long i1 = min(i0 + chunk, n);
+  for (long i = i0; i < i1; ++i) {
+    float v = x[i] + (has_bias ? bias[(i / S) % C] : 0.f);
+    y[i] = (v > 0.f ? v : v * slope) * gain;
+  }
+}

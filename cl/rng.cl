@@ -1,0 +1,60 @@
+// Counter-based RNG (Philox4x32-10): element i of a draw with (seed, offset) depends only on
+// (seed, offset, i), so every device and every launch shape gives the same numbers.
+// normal() uses only +, -, * (FP_CONTRACT OFF) and a correctly rounded sqrt (the program is built
+// with -cl-fp32-correctly-rounded-divide-sqrt), so it is bit-identical across conforming devices;
+// host/rng.cpp mirrors it exactly.
+#pragma OPENCL FP_CONTRACT OFF
+
+inline uint4 philox(uint4 c, uint2 k) {
+  for (int r = 0; r < 10; ++r) {
+    uint lo0 = 0xD2511F53u * c.x, hi0 = mul_hi(0xD2511F53u, c.x);
+    uint lo1 = 0xCD9E8D57u * c.z, hi1 = mul_hi(0xCD9E8D57u, c.z);
+    c = (uint4)(hi1 ^ c.y ^ k.x, lo1, hi0 ^ c.w ^ k.y, lo0);
+    k += (uint2)(0x9E3779B9u, 0xBB67AE85u);
+  }
+  return c;
+}
+
+inline float u24(uint x) { return (float)(x >> 8) * (1.0f / 16777216.0f); }
+
+inline float ln_poly(float u) {  // natural log of u in (0, 1]
+  int e = (int)((as_uint(u) >> 23) & 0xff) - 127;
+  float m = as_float((as_uint(u) & 0x007fffffu) | 0x3f800000u);  // [1, 2)
+  if (m > 1.41421356f) { m = m * 0.5f; e += 1; }
+  float t = m - 1.0f;
+  float q = 6.740404066e-02f;
+  q = q * t + -1.172752454e-01f; q = q * t + 1.192401061e-01f; q = q * t + -1.239917956e-01f;
+  q = q * t + 1.421259101e-01f;  q = q * t + -1.666804389e-01f; q = q * t + 2.000257767e-01f;
+  q = q * t + -2.500002361e-01f; q = q * t + 3.333330155e-01f; q = q * t + -4.999999969e-01f;
+  q = q * t + 1.000000001e+00f;
+  return (float)e * 0.693147181f + t * q;
+}
+
+inline float cos2pi_poly(float u) {  // cos(2*pi*u) for u in [0, 1)
+  float r = u > 0.5f ? 1.0f - u : u;  // [0, 0.5]
+  float s = 1.0f;
+  if (r > 0.25f) { r = 0.5f - r; s = -1.0f; }
+  float z = r * r;
+  float p = 7.536663273e+00f;
+  p = p * z + -2.639496090e+01f; p = p * z + 6.024331271e+01f; p = p * z + -8.545678821e+01f;
+  p = p * z + 6.493939372e+01f;  p = p * z + -1.973920880e+01f; p = p * z + 1.0f;
+  return s * p;
+}
+
+__kernel void rng_fill(long n, int chunk, uint seed_lo, uint seed_hi, uint off_lo, uint off_hi, int normal,
+                       float a, float b, __global float* y) {
+  long i0 = (long)get_global_id(0) * chunk;
+  long i1 = min(i0 + chunk, n);
+  for (long i = i0; i < i1; ++i) {
+    uint4 r = philox((uint4)((uint)i, (uint)(i >> 32), off_lo, off_hi), (uint2)(seed_lo, seed_hi));
+    float v;
+    if (normal) {
+      float u1 = (float)((r.x >> 8) + 1u) * (1.0f / 16777216.0f);  // (0, 1]
+      v = sqrt(-2.0f * ln_poly(u1)) * cos2pi_poly(u24(r.y));
+      v = v * a + b;  // mean b, std a
+    } else {
+      v = u24(r.x) * (b - a) + a;  // U[a, b)
+    }
+    y[i] = v;
+  }
+}

@@ -1,0 +1,199 @@
+// Resampling and layout ops; each linear op's backward is its adjoint, recorded as an op whose
+// own backward is the original op (so double backward works).
+#include <stdexcept>
+
+#include "host/ops.h"
+
+namespace semm::ops {
+
+namespace {
+using detail::elementwise_launch;
+void check4(const Tensor& t, const char* what) {
+  if (t.rank() != 4) throw std::invalid_argument(std::string(what) + " needs a 4-D tensor, got " + shape_str(t.shape()));
+}
+
+Tensor pad_reflect_adjoint(const Tensor& g, int left, int right, int top, int bottom, int H, int W);
+
+Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<float>& k, int kh, int kw, bool corr,
+                      int up, int down, int px0, int px1, int py0, int py1) {
+  check4(x, "upfirdn2d");
+  int H = int(x.dim(2)), W = int(x.dim(3));
+  int OH = (H * up + py0 + py1 - kh) / down + 1, OW = (W * up + px0 + px1 - kw) / down + 1;
+  if (OH <= 0 || OW <= 0) throw std::invalid_argument("upfirdn2d: empty output for input " + shape_str(x.shape()));
+  Tensor y = Tensor::empty({x.dim(0), x.dim(1), OH, OW});
+  long total = long(y.numel());
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "upfirdn2d"), {global}, {local}, total, chunk, x.mem(), H, W, kdev.mem(), kh,
+         kw, int(corr), up, down, px0, py0, OH, OW, y.mem());
+  // adjoint: swap up/down, flip the filter, pads from StyleGAN2-ADA's upfirdn2d gradient
+  int gx0 = kw - px0 - 1, gx1 = W * up - OW * down + px0 - up + 1;
+  int gy0 = kh - py0 - 1, gy1 = H * up - OH * down + py0 - up + 1;
+  return record(y, "upfirdn2d", {x}, [=](const Tensor& g, const std::vector<bool>&) {
+    Tensor gx = upfirdn2d_impl(g, kdev, k, kh, kw, !corr, down, up, gx0, gx1, gy0, gy1);
+    if (gx.dim(2) != H || gx.dim(3) != W) throw std::logic_error("upfirdn2d adjoint size mismatch");
+    return std::vector<Tensor>{gx};
+  });
+}
+
+Tensor pad_reflect_impl(const Tensor& x, int left, int right, int top, int bottom) {
+  int H = int(x.dim(2)), W = int(x.dim(3)), OH = H + top + bottom, OW = W + left + right;
+  Tensor y = Tensor::empty({x.dim(0), x.dim(1), OH, OW});
+  long total = long(y.numel());
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "pad_reflect"), {global}, {local}, total, chunk, x.mem(), H, W, left, top,
+         OH, OW, y.mem());
+  return record(y, "pad_reflect", {x}, [=](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{pad_reflect_adjoint(g, left, right, top, bottom, H, W)};
+  });
+}
+
+Tensor pad_reflect_adjoint(const Tensor& g, int left, int right, int top, int bottom, int H, int W) {
+  int OH = int(g.dim(2)), OW = int(g.dim(3));
+  Tensor gx = Tensor::empty({g.dim(0), g.dim(1), H, W});
+  long total = long(gx.numel());
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "pad_reflect_adjoint"), {global}, {local}, total, chunk, g.mem(), H, W, left,
+         top, OH, OW, gx.mem());
+  return record(gx, "pad_reflect_adjoint", {g}, [=](const Tensor& gg, const std::vector<bool>&) {
+    return std::vector<Tensor>{pad_reflect_impl(gg, left, right, top, bottom)};
+  });
+}
+
+Tensor bilinear_adjoint(const Tensor& g);
+
+Tensor bilinear_impl(const Tensor& x) {
+  check4(x, "upsample_bilinear2x");
+  int H = int(x.dim(2)), W = int(x.dim(3));
+  Tensor y = Tensor::empty({x.dim(0), x.dim(1), 2 * H, 2 * W});
+  long total = long(y.numel());
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "bilinear2x"), {global}, {local}, total, chunk, x.mem(), H, W, y.mem());
+  return record(y, "upsample_bilinear2x", {x}, [](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{bilinear_adjoint(g)};
+  });
+}
+
+Tensor bilinear_adjoint(const Tensor& g) {
+  int H = int(g.dim(2)) / 2, W = int(g.dim(3)) / 2;
+  Tensor gx = Tensor::empty({g.dim(0), g.dim(1), H, W});
+  long total = long(gx.numel());
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "bilinear2x_adjoint"), {global}, {local}, total, chunk, g.mem(), H, W,
+         gx.mem());
+  return record(gx, "upsample_bilinear2x_adjoint", {g}, [](const Tensor& gg, const std::vector<bool>&) {
+    return std::vector<Tensor>{bilinear_impl(gg)};
+  });
+}
+
+// (outer, mid, inner) view for dim 0 or 1
+void split(const Shape& s, int dim, long& outer, long& mid, long& inner) {
+  if (dim != 0 && dim != 1) throw std::invalid_argument("concat/narrow support dim 0 (N) or 1 (C)");
+  outer = dim == 0 ? 1 : long(s[0]);
+  mid = long(s[size_t(dim)]);
+  inner = 1;
+  for (size_t i = size_t(dim) + 1; i < s.size(); ++i) inner *= long(s[i]);
+}
+
+void copy_block(const Tensor& src, long s_mid, long s_off, const Tensor& dst, long d_mid, long d_off, long outer,
+                long len, long inner) {
+  long total = outer * len * inner;
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "copy_block"), {global}, {local}, total, chunk, src.mem(), s_mid, s_off,
+         dst.mem(), d_mid, d_off, len, inner);
+}
+
+Tensor narrow_adjoint(const Tensor& g, int dim, int64_t start, const Shape& full);
+}  // namespace
+
+Tensor upfirdn2d(const Tensor& x, const std::vector<float>& k, int kh, int kw, int up, int down, int padx0, int padx1,
+                 int pady0, int pady1) {
+  if (int(k.size()) != kh * kw) throw std::invalid_argument("upfirdn2d: kernel size mismatch");
+  if (up < 1 || down < 1) throw std::invalid_argument("upfirdn2d: up and down must be >= 1");
+  Tensor kdev = Tensor::from_host(k, {int64_t(k.size())});
+  return upfirdn2d_impl(x, kdev, k, kh, kw, false, up, down, padx0, padx1, pady0, pady1);
+}
+
+Tensor pad_reflect(const Tensor& x, int left, int right, int top, int bottom) {
+  check4(x, "pad_reflect");
+  if (left < 0 || right < 0 || top < 0 || bottom < 0 || std::max(left, right) >= x.dim(3) ||
+      std::max(top, bottom) >= x.dim(2))
+    throw std::invalid_argument("pad_reflect: padding must be smaller than the input " + shape_str(x.shape()));
+  return pad_reflect_impl(x, left, right, top, bottom);
+}
+
+Tensor upsample_bilinear2x(const Tensor& x) { return bilinear_impl(x); }
+
+Tensor concat(const std::vector<Tensor>& xs, int dim) {
+  if (xs.empty()) throw std::invalid_argument("concat of nothing");
+  Shape s = xs[0].shape();
+  int64_t total_mid = 0;
+  for (auto& x : xs) {
+    Shape t = x.shape();
+    if (t.size() != s.size()) throw std::invalid_argument("concat: ranks differ");
+    for (size_t i = 0; i < s.size(); ++i)
+      if (int(i) != dim && t[i] != s[i])
+        throw std::invalid_argument("concat: shapes " + shape_str(s) + " and " + shape_str(t) + " differ off dim " +
+                                    std::to_string(dim));
+    total_mid += t[size_t(dim)];
+  }
+  s[size_t(dim)] = total_mid;
+  Tensor y = Tensor::empty(s);
+  long outer, mid, inner;
+  split(s, dim, outer, mid, inner);
+  long off = 0;
+  std::vector<int64_t> starts;
+  for (auto& x : xs) {
+    long len = long(x.dim(dim));
+    copy_block(x, len, 0, y, mid, off, outer, len, inner);
+    starts.push_back(off);
+    off += len;
+  }
+  std::vector<int64_t> lens;
+  for (auto& x : xs) lens.push_back(x.dim(dim));
+  return record(y, "concat", xs, [dim, starts, lens](const Tensor& g, const std::vector<bool>& need) {
+    std::vector<Tensor> out;
+    for (size_t i = 0; i < starts.size(); ++i) out.push_back(need[i] ? narrow(g, dim, starts[i], lens[i]) : Tensor());
+    return out;
+  });
+}
+
+Tensor narrow(const Tensor& x, int dim, int64_t start, int64_t length) {
+  Shape s = x.shape();
+  if (start < 0 || length < 0 || start + length > s[size_t(dim)])
+    throw std::invalid_argument("narrow: [" + std::to_string(start) + ", +" + std::to_string(length) + ") out of " +
+                                shape_str(s));
+  long outer, mid, inner;
+  split(s, dim, outer, mid, inner);
+  Shape o = s;
+  o[size_t(dim)] = length;
+  Tensor y = Tensor::empty(o);
+  copy_block(x, mid, long(start), y, long(length), 0, outer, long(length), inner);
+  return record(y, "narrow", {x}, [dim, start, s](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{narrow_adjoint(g, dim, start, s)};
+  });
+}
+
+namespace {
+Tensor narrow_adjoint(const Tensor& g, int dim, int64_t start, const Shape& full) {
+  Tensor y = Tensor::zeros(full);
+  long outer, mid, inner;
+  split(full, dim, outer, mid, inner);
+  long len = long(g.dim(dim));
+  copy_block(g, len, 0, y, mid, long(start), outer, len, inner);
+  return record(y, "narrow_adjoint", {g}, [dim, start, len](const Tensor& gg, const std::vector<bool>&) {
+    return std::vector<Tensor>{narrow(gg, dim, start, len)};
+  });
+}
+}  // namespace
+
+Tensor flip_w(const Tensor& x) {
+  Tensor y = Tensor::empty(x.shape());
+  long total = long(x.numel());
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "flip_w"), {global}, {local}, total, chunk, x.mem(), int(x.dim(-1)), y.mem());
+  return record(y, "flip_w", {x}, [](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{flip_w(g)};
+  });
+}
+
+}  // namespace semm::ops

@@ -1,0 +1,224 @@
+// Every op against its double-precision reference: forward, gradients (central finite
+// differences) and, for the ops R1 differentiates twice, second derivatives. The table runs with
+// the CPU-shaped and the GPU-shaped kernels, both on the test device (PoCL in CI).
+#include <doctest/doctest.h>
+
+#include <cmath>
+
+#include "op_check.h"
+
+using namespace semm;
+using semm::test::Gen;
+using semm::test::OpCase;
+namespace R = semm::ref;
+
+namespace {
+R::T ew(const R::T& a, const std::function<double(double)>& f) { return R::unary(a, f); }
+const double kSqrt2 = std::sqrt(2.0);
+
+std::vector<float> blur_kernel(std::vector<float> k1, float gain) {
+  std::vector<float> k;
+  double s = 0;
+  for (float a : k1)
+    for (float b : k1) s += double(a) * b;
+  for (float a : k1)
+    for (float b : k1) k.push_back(float(double(a) * b / s * gain));
+  return k;
+}
+
+std::vector<OpCase> table() {
+  std::vector<OpCase> t;
+  using V = std::vector<Tensor>;
+  using RV = std::vector<R::T>;
+  // elementwise with broadcasting over N, C and S
+  t.push_back({"add_bcast_c", {{2, 3, 5, 7}, {1, 3, 1, 1}}, [](const V& x) { return ops::add(x[0], x[1]); },
+               [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a + b; }); }});
+  t.push_back({"sub_bcast_n", {{3, 17}, {1, 17}}, [](const V& x) { return ops::sub(x[0], x[1]); },
+               [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a - b; }); }});
+  OpCase mul{"mul_bcast_s", {{2, 3, 4, 4}, {2, 3, 1, 1}}, [](const V& x) { return ops::mul(x[0], x[1]); },
+             [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a * b; }); }};
+  mul.second_order = true, mul.so_x = 0, mul.so_w = 1;
+  t.push_back(mul);
+  t.push_back({"div", {{1, 65}, {1, 65}}, [](const V& x) { return ops::div(x[0], x[1]); },
+               [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a / b; }); },
+               {Gen::Normal, Gen::Positive}});
+  t.push_back({"affine", {{31}}, [](const V& x) { return ops::affine(x[0], -1.5f, 0.25f); },
+               [](const RV& x) { return ew(x[0], [](double a) { return -1.5 * a + 0.25; }); }});
+  t.push_back({"clamp", {{3, 17}}, [](const V& x) { return ops::clamp(x[0], -0.1f, 0.f); },
+               [](const RV& x) { return ew(x[0], [](double a) { return std::min(std::max(a, -0.1), 0.0); }); },
+               {Gen::AwayFromZero}});
+  OpCase sq{"sqrt", {{2, 17}}, [](const V& x) { return ops::sqrt(x[0]); },
+            [](const RV& x) { return ew(x[0], [](double a) { return std::sqrt(a); }); }, {Gen::Positive}};
+  sq.second_order = true;
+  t.push_back(sq);
+  OpCase rs{"rsqrt", {{3, 5}}, [](const V& x) { return ops::rsqrt(x[0]); },
+            [](const RV& x) { return ew(x[0], [](double a) { return 1 / std::sqrt(a); }); }, {Gen::Positive}};
+  rs.second_order = true;
+  t.push_back(rs);
+  OpCase sqr{"square", {{1, 3, 3, 3}}, [](const V& x) { return ops::square(x[0]); },
+             [](const RV& x) { return ew(x[0], [](double a) { return a * a; }); }};
+  sqr.second_order = true;
+  t.push_back(sqr);
+  t.push_back({"abs", {{65}}, [](const V& x) { return ops::abs(x[0]); },
+               [](const RV& x) { return ew(x[0], [](double a) { return std::fabs(a); }); }, {Gen::AwayFromZero}});
+  OpCase sp{"softplus", {{4, 17}}, [](const V& x) { return ops::softplus(x[0]); },
+            [](const RV& x) { return ew(x[0], [](double a) { return std::log1p(std::exp(a)); }); }};
+  sp.second_order = true;
+  t.push_back(sp);
+  t.push_back({"sigmoid", {{17}}, [](const V& x) { return ops::sigmoid(x[0]); },
+               [](const RV& x) { return ew(x[0], [](double a) { return 1 / (1 + std::exp(-a)); }); }});
+  t.push_back({"exp_log", {{3, 3}}, [](const V& x) { return ops::log(ops::exp(x[0])); },
+               [](const RV& x) { return x[0]; }});
+  // reductions
+  OpCase st{"sum_to_c", {{3, 17, 3, 5}}, [](const V& x) { return ops::sum_to(x[0], {1, 17, 1, 1}); },
+            [](const RV& x) { return R::sum_to(x[0], {1, 17, 1, 1}); }};
+  st.second_order = true;
+  t.push_back(st);
+  t.push_back({"sum_to_ns", {{2, 3, 31, 1}}, [](const V& x) { return ops::sum_to(x[0], {1, 3, 1, 1}); },
+               [](const RV& x) { return R::sum_to(x[0], {1, 3, 1, 1}); }});
+  t.push_back({"mean_hw_large", {{2, 3, 65, 65}}, [](const V& x) { return ops::mean(x[0], {2, 3}, true); },
+               [](const RV& x) {
+                 R::T s = R::sum_to(x[0], {2, 3, 1, 1});
+                 for (auto& v : s.v) v /= 65.0 * 65.0;
+                 return s;
+               }});
+  t.push_back({"sum_all", {{1, 3, 17, 31}}, [](const V& x) { return ops::sum_all(x[0]); },
+               [](const RV& x) { return R::T{{1}, {R::sum_to(x[0], {1, 1, 1, 1}).v[0]}}; }});
+  // activations and normalisation
+  OpCase bl{"bias_lrelu", {{2, 3, 5, 5}, {3}},
+            [](const V& x) { return ops::bias_lrelu(x[0], x[1]); },
+            [](const RV& x) { return R::bias_lrelu(x[0], &x[1], 0.2, kSqrt2); }, {Gen::AwayFromZero, Gen::Normal}};
+  bl.gen = {Gen::AwayFromZero, Gen::Normal};
+  t.push_back(bl);
+  OpCase bl2{"bias_lrelu_2d_nobias", {{3, 17}},
+             [](const V& x) { return ops::bias_lrelu(x[0], Tensor()); },
+             [](const RV& x) { return R::bias_lrelu(x[0], nullptr, 0.2, kSqrt2); }, {Gen::AwayFromZero}};
+  bl2.second_order = true;
+  t.push_back(bl2);
+  OpCase nc{"normalize_channels", {{2, 8, 3, 3}}, [](const V& x) { return ops::normalize_channels(x[0]); },
+            [](const RV& x) { return R::normalize_channels(x[0], 1e-8); }};
+  nc.second_order = true;
+  t.push_back(nc);
+  t.push_back({"l1_loss", {{2, 1, 5, 7}, {2, 1, 5, 7}}, [](const V& x) { return ops::l1_loss(x[0], x[1]); },
+               [](const RV& x) {
+                 double s = 0;
+                 for (size_t i = 0; i < x[0].v.size(); ++i) s += std::fabs(x[0].v[i] - x[1].v[i]);
+                 return R::T{{1}, {s / double(x[0].v.size())}};
+               }});
+  // dense
+  for (int ta = 0; ta < 2; ++ta)
+    for (int tb = 0; tb < 2; ++tb) {
+      Shape sa = ta ? Shape{17, 3} : Shape{3, 17}, sb = tb ? Shape{31, 17} : Shape{17, 31};
+      OpCase mm{"matmul_t" + std::to_string(ta) + std::to_string(tb), {sa, sb},
+                [ta, tb](const V& x) { return ops::matmul(x[0], x[1], ta, tb); },
+                [ta, tb](const RV& x) { return R::matmul(x[0], x[1], ta, tb); }};
+      mm.second_order = ta == tb, mm.so_x = 0, mm.so_w = 1;
+      t.push_back(mm);
+    }
+  t.push_back({"matmul_batched", {{2, 5, 65}, {2, 65, 3}}, [](const V& x) { return ops::matmul(x[0], x[1]); },
+               [](const RV& x) { return R::matmul(x[0], x[1], false, false); }});
+  OpCase lin{"linear", {{3, 17}, {5, 17}, {5}}, [](const V& x) { return ops::linear(x[0], x[1], x[2]); },
+             [](const RV& x) {
+               R::T y = R::matmul(x[0], x[1], false, true);
+               return R::binary(y, R::T{{1, 5}, x[2].v}, [](double a, double b) { return a + b; });
+             }};
+  lin.second_order = true, lin.so_x = 0, lin.so_w = 1;
+  t.push_back(lin);
+  // convolutions
+  struct CS {
+    int n, c, h, w, o, k, s, p;
+  };
+  for (CS q : {CS{2, 3, 7, 6, 5, 3, 1, 1}, CS{1, 1, 17, 17, 3, 3, 2, 0}, CS{2, 4, 9, 9, 3, 5, 1, 2},
+               CS{3, 3, 5, 5, 2, 1, 1, 0}, CS{1, 2, 8, 8, 3, 3, 2, 1}, CS{2, 1, 4, 4, 1, 1, 2, 0}}) {
+    std::string nm = "conv2d_c" + std::to_string(q.c) + "_k" + std::to_string(q.k) + "_s" + std::to_string(q.s) + "_p" +
+                     std::to_string(q.p) + "_" + std::to_string(q.h) + "x" + std::to_string(q.w);
+    OpCase cv{nm, {{q.n, q.c, q.h, q.w}, {q.o, q.c, q.k, q.k}},
+              [q](const V& x) { return ops::conv2d(x[0], x[1], Tensor(), q.s, q.p); },
+              [q](const RV& x) { return R::conv2d(x[0], x[1], q.s, q.p); }};
+    cv.second_order = q.k <= 3 && q.n * q.c * q.h * q.w <= 300, cv.so_x = 0, cv.so_w = 1;
+    t.push_back(cv);
+  }
+  OpCase cvb{"conv2d_bias", {{2, 3, 5, 5}, {4, 3, 3, 3}, {4}},
+             [](const V& x) { return ops::conv2d(x[0], x[1], x[2], 1, 1); },
+             [](const RV& x) {
+               return R::binary(R::conv2d(x[0], x[1], 1, 1), R::T{{1, 4, 1, 1}, x[2].v},
+                                [](double a, double b) { return a + b; });
+             }};
+  t.push_back(cvb);
+  struct TS {
+    int n, c, h, o, k, s, p, op;
+  };
+  for (TS q : {TS{2, 3, 5, 4, 3, 2, 0, 0}, TS{1, 2, 4, 3, 4, 2, 1, 0}, TS{2, 3, 3, 2, 3, 2, 1, 1}}) {
+    std::string nm = "conv_transpose2d_k" + std::to_string(q.k) + "_s" + std::to_string(q.s) + "_p" +
+                     std::to_string(q.p) + "_op" + std::to_string(q.op);
+    OpCase ct{nm, {{q.n, q.c, q.h, q.h}, {q.c, q.o, q.k, q.k}},
+              [q](const V& x) { return ops::conv_transpose2d(x[0], x[1], q.s, q.p, q.op); },
+              [q](const RV& x) { return R::conv_transpose2d(x[0], x[1], q.s, q.p, q.op); }};
+    ct.second_order = true, ct.so_x = 0, ct.so_w = 1;
+    t.push_back(ct);
+  }
+  OpCase wg{"conv2d_weight_grad", {{2, 3, 6, 5}, {2, 4, 3, 3}},
+            [](const V& x) { return ops::conv2d_weight_grad(x[0], x[1], {4, 3, 3, 3}, 2, 1); },
+            [](const RV& x) { return R::conv2d_weight_grad(x[0], x[1], {4, 3, 3, 3}, 2, 1); }};
+  wg.second_order = true, wg.so_x = 0, wg.so_w = 1;
+  t.push_back(wg);
+  // resampling and layout
+  OpCase pr{"pad_reflect", {{2, 3, 5, 6}}, [](const V& x) { return ops::pad_reflect(x[0], 2, 1, 2, 1); },
+            [](const RV& x) { return R::pad_reflect(x[0], 2, 1, 2, 1); }};
+  pr.second_order = true;
+  t.push_back(pr);
+  struct US {
+    std::vector<float> k1;
+    float gain;
+    int up, down, p0, p1, h;
+  };
+  for (US q : {US{{1, 3, 3, 1}, 1, 1, 1, 2, 1, 5}, US{{1, 2, 1}, 1, 2, 2, 1, 2, 7}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 1, 3},
+               US{{1, 3, 3, 1}, 1, 1, 2, 2, 2, 17}, US{{1, 3, 3, 1}, 1, 1, 1, -1, 1, 6}}) {
+    auto k = blur_kernel(q.k1, q.gain);
+    int kk = int(q.k1.size());
+    std::string nm = "upfirdn2d_k" + std::to_string(kk) + "_up" + std::to_string(q.up) + "_down" +
+                     std::to_string(q.down) + "_pad" + std::to_string(q.p0) + std::to_string(q.p1);
+    OpCase uf{nm, {{2, 3, q.h, q.h + 1}},
+              [q, k, kk](const V& x) { return ops::upfirdn2d(x[0], k, kk, kk, q.up, q.down, q.p0, q.p1, q.p0, q.p1); },
+              [q, k, kk](const RV& x) { return R::upfirdn2d(x[0], k, kk, kk, q.up, q.down, q.p0, q.p1, q.p0, q.p1); }};
+    uf.second_order = q.h <= 7;
+    t.push_back(uf);
+  }
+  OpCase bi{"bilinear2x", {{2, 3, 5, 3}}, [](const V& x) { return ops::upsample_bilinear2x(x[0]); },
+            [](const RV& x) { return R::bilinear2x(x[0]); }};
+  bi.second_order = true;
+  t.push_back(bi);
+  t.push_back({"bilinear2x_1x1", {{1, 2, 1, 1}}, [](const V& x) { return ops::upsample_bilinear2x(x[0]); },
+               [](const RV& x) { return R::bilinear2x(x[0]); }});
+  t.push_back({"concat_c", {{2, 1, 3, 3}, {2, 3, 3, 3}}, [](const V& x) { return ops::concat({x[0], x[1]}, 1); },
+               [](const RV& x) { return R::concat({x[0], x[1]}, 1); }});
+  t.push_back({"concat_n", {{1, 3, 17}, {2, 3, 17}}, [](const V& x) { return ops::concat({x[0], x[1]}, 0); },
+               [](const RV& x) { return R::concat({x[0], x[1]}, 0); }});
+  t.push_back({"narrow_c", {{2, 5, 3, 3}}, [](const V& x) { return ops::narrow(x[0], 1, 1, 3); },
+               [](const RV& x) { return R::narrow(x[0], 1, 1, 3); }});
+  t.push_back({"narrow_n", {{3, 4, 2}}, [](const V& x) { return ops::narrow(x[0], 0, 2, 1); },
+               [](const RV& x) { return R::narrow(x[0], 0, 2, 1); }});
+  t.push_back({"flip_w", {{2, 3, 4, 17}}, [](const V& x) { return ops::flip_w(x[0]); },
+               [](const RV& x) { return R::flip_w(x[0]); }});
+  return t;
+}
+
+void run_table(KernelFlavor f) {
+  auto& rt = Runtime::get();
+  KernelFlavor saved = rt.flavor();
+  rt.set_flavor(f);
+  unsigned seed = 1;
+  for (const auto& c : table()) semm::test::check_op(c, seed++);
+  rt.set_flavor(saved);
+}
+}  // namespace
+
+TEST_CASE("every op against its double reference: CPU-shaped kernels") {
+  std::printf("CPU-shaped kernels on %s\n", Runtime::get().info().name.c_str());
+  run_table(KernelFlavor::Cpu);
+}
+
+TEST_CASE("every op against its double reference: GPU-shaped kernels") {
+  std::printf("GPU-shaped kernels on %s\n", Runtime::get().info().name.c_str());
+  run_table(KernelFlavor::Gpu);
+}
