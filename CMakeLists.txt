@@ -18,6 +18,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs photo videoio hig
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(OpenEXR REQUIRED)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 # --- kernels: cl/*.cl embedded as strings -------------------------------------------------
 file(GLOB SEMM_CL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cl/*.cl)
@@ -49,6 +50,7 @@ target_include_directories(semm PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:include/semm>)
 target_link_libraries(semm PUBLIC OpenCL::OpenCL ${OpenCV_LIBS} Eigen3::Eigen OpenEXR::OpenEXR Threads::Threads)
+target_link_libraries(semm PRIVATE nlohmann_json::nlohmann_json)
 target_include_directories(semm PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 # --- install + exported package: find_package(semm) / semm::semm -----------------------------

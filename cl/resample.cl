@@ -155,3 +155,15 @@ __kernel void flip_w(long total, int chunk, __global const float* x, int W, __gl
     y[i] = x[row * W + (W - 1 - c)];
   }
 }
+
+// out[b, a, r] = x[a, b, r] for x viewed as (A, B, R): swaps the first two axes.
+__kernel void transpose01(long total, int chunk, __global const float* x, int A, int B, int R, __global float* y) {
+  long i0 = (long)get_global_id(0) * chunk;
+  long i1 = min(i0 + chunk, total);
+  for (long i = i0; i < i1; ++i) {
+    int r = (int)(i % R);
+    long t = i / R;
+    int a = (int)(t % A), b = (int)(t / A);
+    y[i] = x[((long)a * B + b) * R + r];
+  }
+}

@@ -196,4 +196,18 @@ Tensor flip_w(const Tensor& x) {
   });
 }
 
+Tensor transpose01(const Tensor& x) {
+  if (x.rank() < 2) throw std::invalid_argument("transpose01 needs rank >= 2, got " + shape_str(x.shape()));
+  Shape o = x.shape();
+  std::swap(o[0], o[1]);
+  int A = int(x.dim(0)), B = int(x.dim(1)), R = int(x.numel() / std::max<int64_t>(1, x.dim(0) * x.dim(1)));
+  Tensor y = Tensor::empty(o);
+  long total = long(y.numel());
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "transpose01"), {global}, {local}, total, chunk, x.mem(), A, B, R, y.mem());
+  return record(y, "transpose01", {x}, [](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{transpose01(g)};
+  });
+}
+
 }  // namespace semm::ops

@@ -200,6 +200,14 @@ std::vector<OpCase> table() {
                [](const RV& x) { return R::narrow(x[0], 0, 2, 1); }});
   t.push_back({"flip_w", {{2, 3, 4, 17}}, [](const V& x) { return ops::flip_w(x[0]); },
                [](const RV& x) { return R::flip_w(x[0]); }});
+  t.push_back({"transpose01", {{3, 5, 2, 3}}, [](const V& x) { return ops::transpose01(x[0]); },
+               [](const RV& x) {
+                 R::T r{{5, 3, 2, 3}, R::Vec(90)};
+                 for (int a = 0; a < 3; ++a)
+                   for (int b = 0; b < 5; ++b)
+                     for (int q = 0; q < 6; ++q) r.v[size_t((b * 3 + a) * 6 + q)] = x[0].v[size_t((a * 5 + b) * 6 + q)];
+                 return r;
+               }});
   return t;
 }
 
