@@ -1,8 +1,104 @@
+// CPU-shaped direct 3x3 stride-1 pad-1 convolutions (kernels: cl/conv_direct_cpu.cl; one build,
+// -DRO -DVN, work-group size 1 everywhere). Every other case returns false and the caller falls
+// back to im2col + GEMM. Nothing here waits: scratch buffers stay referenced until their
+// kernels are enqueued (the queue is in order).
+#include <algorithm>
+#include <string>
+
 #include "host/conv_raw.h"
 
 namespace semm {
-// Placeholder until the direct kernels land: every case falls back to im2col + GEMM.
-bool conv2d_forward_direct_cpu(const ConvDesc&, cl_mem, cl_mem, cl_mem) { return false; }
-bool conv2d_backward_data_direct_cpu(const ConvDesc&, cl_mem, cl_mem, cl_mem) { return false; }
-bool conv2d_backward_weight_direct_cpu(const ConvDesc&, cl_mem, cl_mem, cl_mem) { return false; }
+
+namespace {
+constexpr int kRO = 8;                          // out channels per work-item (forward / backward data)
+constexpr int kVN = 2;                          // float16 vectors per work-item along the row
+constexpr int kSEG = 16 * kVN;                  // output positions per work-item
+constexpr int kRW = 3;                          // out channels per backward-weight work-item
+constexpr size_t kL2Budget = size_t(1) << 20;   // bytes a core keeps hot across work-items
+constexpr long kMinStepsPerItem = 400;          // backward weight: 16-pixel steps per work-item
+
+const std::string& options() {
+  static const std::string o = "-DRO=" + std::to_string(kRO) + " -DVN=" + std::to_string(kVN);
+  return o;
+}
+size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
+bool is_3x3_s1_p1(const ConvDesc& d) {
+  return d.kh == 3 && d.kw == 3 && d.stride == 1 && d.pad == 1 && d.N > 0 && d.C > 0 && d.O > 0 && d.H > 0 &&
+         d.W > 0 && d.OH == d.H && d.OW == d.W;
+}
+// Plane stride of the zero-bordered copy: (H+2) x (W+2) plus slack for the over-reads of the
+// last segment / pixel vector (see the .cl).
+int padded_plane(int H, int W) { return int(round_up(size_t(H + 2) * (W + 2) + kSEG + 16, 16)); }
+
+// out[N][OUTC][H][W] = conv3x3(in[N][INC][H][W]) with weights packed by pack_w(flip).
+void conv3x3_same(int N, int INC, int OUTC, int H, int W, cl_mem in, cl_mem w, int flip, cl_mem out) {
+  auto& rt = Runtime::get();
+  cl_kernel krp = rt.kernel("conv_direct_cpu", "repitch", options());
+  cl_kernel kpw = rt.kernel("conv_direct_cpu", "pack_w", options());
+  cl_kernel kcv = rt.kernel("conv_direct_cpu", "conv3x3", options());
+  const int Wp = W + 2, XS = padded_plane(H, W);
+  BufferPtr xp = rt.alloc(size_t(N) * INC * XS * sizeof(float));
+  launch(krp, {size_t(N) * INC}, {1}, H, W, 1, 1, Wp, XS, in, long(0), xp->mem());
+  const int OB = int(cdiv(size_t(OUTC), kRO));
+  BufferPtr wp = rt.alloc(size_t(OB) * INC * 9 * kRO * sizeof(float));
+  launch(kpw, {size_t(OB), size_t(INC)}, {1, 1}, flip, OUTC, INC, w, wp->mem());
+  const int rowmode = W >= kSEG;
+  const int nsegrow = int(cdiv(size_t(W), kSEG));
+  const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, kSEG);
+  // Weights that fit in L2 stay there while the input streams (out-channel block fastest);
+  // otherwise a block's weights stay while its segments run.
+  const int ofirst = size_t(OUTC) * INC * 9 * sizeof(float) <= kL2Budget;
+  std::vector<size_t> g = ofirst ? std::vector<size_t>{size_t(OB), S, size_t(N)}
+                                 : std::vector<size_t>{S, size_t(OB), size_t(N)};
+  launch(kcv, g, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, ofirst, xp->mem(), wp->mem(), out, long(0));
+}
+}  // namespace
+
+bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
+  if (!is_3x3_s1_p1(d)) return false;
+  conv3x3_same(d.N, d.C, d.O, d.H, d.W, x, w, 0, y);
+  return true;
+}
+
+bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
+  if (!is_3x3_s1_p1(d)) return false;
+  // The adjoint of a 3x3 s1 p1 convolution is the 3x3 s1 p1 convolution with the weight
+  // transposed (c <-> o) and flipped.
+  conv3x3_same(d.N, d.O, d.C, d.H, d.W, gy, w, 1, gx);
+  return true;
+}
+
+bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
+  if (!is_3x3_s1_p1(d)) return false;
+  auto& rt = Runtime::get();
+  cl_kernel krp = rt.kernel("conv_direct_cpu", "repitch", options());
+  cl_kernel kbw = rt.kernel("conv_direct_cpu", "conv3x3_bwd_w", options());
+  cl_kernel krd = rt.kernel("conv_direct_cpu", "reduce_partials", options());
+  const int N = d.N, C = d.C, O = d.O, H = d.H, W = d.W, Wp = W + 2;
+  const int XS = padded_plane(H, W);
+  const int Lp = int(round_up(size_t(H) * Wp, 16));  // flattened gy plane, zero at ox >= W
+  BufferPtr xp = rt.alloc(size_t(N) * C * XS * sizeof(float));
+  launch(krp, {size_t(N) * C}, {1}, H, W, 1, 1, Wp, XS, x, long(0), xp->mem());
+  BufferPtr gyp = rt.alloc(size_t(N) * O * Lp * sizeof(float));
+  launch(krp, {size_t(N) * O}, {1}, H, W, 0, 0, Wp, Lp, gy, long(0), gyp->mem());
+
+  // Pixel chunks whose gy and x rows (all channels) fit the L2 budget; small planes group images.
+  const int pch_max = std::max(256, int(kL2Budget / (size_t(O + C) * sizeof(float))) / 16 * 16);
+  const int pchunks = int(cdiv(size_t(Lp), size_t(pch_max)));
+  const int pch = int(round_up(cdiv(size_t(Lp), size_t(pchunks)), 16));
+  const int ipc = pchunks == 1 ? std::max(1, std::min(N, pch_max / Lp)) : 1;
+  const int ngroups = int(cdiv(size_t(N), size_t(ipc)));
+  const int nchunks = ngroups * pchunks;
+  const long steps_per_c = long(ipc) * (pch / 16);
+  const int cc = int(std::min<long>(C, std::max<long>(1, (kMinStepsPerItem + steps_per_c - 1) / steps_per_c)));
+  const size_t len = size_t(O) * C * 9;
+  BufferPtr part;
+  if (nchunks > 1) part = rt.alloc(size_t(nchunks) * len * sizeof(float));
+  launch(kbw, {cdiv(size_t(O), kRW), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp,
+         ipc, pch, pchunks, cc, xp->mem(), gyp->mem(), nchunks > 1 ? part->mem() : gw);
+  if (nchunks > 1)
+    launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));
+  return true;
+}
+
 }  // namespace semm

@@ -10,6 +10,7 @@
 //   launch work-items run row block fastest, so a thread keeps one B panel (kc x NB) in L1/L2
 //   while it walks the L2-resident A group.
 #include <algorithm>
+#include <cstdlib>
 #include <string>
 
 #include "host/gemm.h"
@@ -20,11 +21,12 @@ namespace {
 constexpr int kRM = 12;                        // rows of C per work-item
 constexpr int kVN = 2;                         // float16 vectors per row
 constexpr int kNB = 16 * kVN;                  // columns of C per work-item
-constexpr int kPK = 256;                       // k rows per packing work-item (PK in the .cl)
+constexpr int kPK = 256;                       // k rows per packing work-item, one block (PK)
+constexpr int kPR = 8;                         // k rows per packing work-item, all blocks (PR)
 constexpr int kMaxKC = 4608;                   // a B panel (kMaxKC x NB floats) is 576 KiB
 constexpr int kMinKC = 512;
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes of packed A kept hot per core
-constexpr size_t kBpBudget = size_t(8) << 20;  // bytes of packed B per N chunk
+static size_t kBpBudget = getenv("BPB") ? size_t(atof(getenv("BPB"))*1048576) : size_t(1) << 20;  // bytes of packed B per N chunk
 
 const std::string& options() {
   static const std::string o = "-DRM=" + std::to_string(kRM) + " -DVN=" + std::to_string(kVN);
@@ -66,8 +68,8 @@ void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
     const long strideAp = d.strideA == 0 ? 0 : long(mblocks) * kRM * kc;
     BufferPtr ap = rt.alloc(std::max<size_t>(1, size_t(batchA) * mblocks * kRM * size_t(kc)) * sizeof(float));
     if (kc > 0)
-      launch(kpa, {size_t(mblocks), cdiv(size_t(kc), kPK), size_t(batchA)}, {1, 1, 1}, int(d.ta), M, kc, A, offA,
-             d.lda, d.strideA, ap->mem());
+      launch(kpa, {d.ta ? 1 : size_t(mblocks), cdiv(size_t(kc), d.ta ? kPR : kPK), size_t(batchA)}, {1, 1, 1},
+             int(d.ta), M, kc, mblocks, A, offA, d.lda, d.strideA, ap->mem());
 
     if (direct_b) {
       launch(kmm, {size_t(mblocks), cdiv(size_t(N), kNB), size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta,
@@ -86,8 +88,8 @@ void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
       const long strideBp = d.strideB == 0 ? 0 : long(nbc) * panelB;
       BufferPtr bp = rt.alloc(std::max<size_t>(1, size_t(batchB) * nbc * size_t(panelB)) * sizeof(float));
       if (kc > 0)
-        launch(kpb, {nbc, cdiv(size_t(kc), kPK), size_t(batchB)}, {1, 1, 1}, int(d.tb), N, kc, nbase, B, offB, d.ldb,
-               d.strideB, bp->mem());
+        launch(kpb, {d.tb ? nbc : 1, cdiv(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N,
+               kc, nbase, int(nbc), B, offB, d.ldb, d.strideB, bp->mem());
       for (int mb0 = 0; mb0 < mblocks; mb0 += group)
         launch(kmm, {size_t(std::min(group, mblocks - mb0)), nbc, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha,
                beta, ap->mem(), strideAp, bp->mem(), long(0), panelB, kNB, strideBp, 0, nbase, C, d.offC, d.ldc,

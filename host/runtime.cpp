@@ -221,8 +221,14 @@ cl_program Runtime::program(const std::string& name, const std::string& options)
   auto& src = detail::embedded_kernels();
   auto s = src.find(name);
   if (s == src.end()) throw std::runtime_error("no embedded kernel source cl/" + name + ".cl");
-  const char* text = s->second.c_str();
-  size_t len = s->second.size();
+  cl_program p = compile("cl/" + name + ".cl", s->second, options);
+  programs_[key] = p;
+  return p;
+}
+
+cl_program Runtime::compile(const std::string& label, const std::string& source, const std::string& options) {
+  const char* text = source.c_str();
+  size_t len = source.size();
   cl_int err = CL_SUCCESS;
   cl_program p = clCreateProgramWithSource(ctx_, 1, &text, &len, &err);
   cl_check(err, "clCreateProgramWithSource");
@@ -234,9 +240,8 @@ cl_program Runtime::program(const std::string& name, const std::string& options)
     std::string log(n, '\0');
     clGetProgramBuildInfo(p, dev_, CL_PROGRAM_BUILD_LOG, n, log.data(), nullptr);
     clReleaseProgram(p);
-    throw ClError("clBuildProgram(cl/" + name + ".cl, \"" + opts + "\")", err, "build log:\n" + log);
+    throw ClError("clBuildProgram(" + label + ", \"" + opts + "\")", err, "build log:\n" + log);
   }
-  programs_[key] = p;
   return p;
 }
 

@@ -85,6 +85,9 @@ class Runtime {
   // per (device, driver, options) and cached.
   cl_kernel kernel(const std::string& program, const std::string& name, const std::string& options = "");
 
+  // Builds a program from source text (label names it in errors; a failure carries the build log).
+  cl_program compile(const std::string& label, const std::string& source, const std::string& options = "");
+
   BufferPtr alloc(size_t bytes);  // caching allocator: no clCreateBuffer per op in steady state
   void release_to_pool(cl_mem mem, size_t bytes);
   void empty_cache();

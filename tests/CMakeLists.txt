@@ -16,3 +16,9 @@ foreach(src ${SEMM_TEST_SOURCES})
     ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/${name};SEMM_SHARED=${SEMM_SHARED_DIR}"
     TIMEOUT 1500)
 endforeach()
+
+# The installed package works for a program outside the tree.
+add_test(NAME consumer_package COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
+         -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
+set_tests_properties(consumer_package PROPERTIES
+  ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/consumer_package" TIMEOUT 900)
