@@ -51,3 +51,70 @@ __kernel void col2im(long total, int chunk, __global const float* col, long n0, 
     gx[(n0 + g) * (long)C * H * W + ((long)c * H + yy) * W + xx] = acc;
   }
 }
+
+inline int ceil_div_pos(int a, int b) { return a <= 0 ? 0 : (a + b - 1) / b; }
+
+// CPU-shaped: one work-item per column row (g, k, oy) of OW outputs.
+__kernel void im2col_rows(long rows, int chunk, __global const float* x, long n0, int C, int H, int W, int kh, int kw,
+                          int stride, int pad, int OH, int OW, __global float* col) {
+  long r0 = (long)get_global_id(0) * chunk;
+  long r1 = min(r0 + chunk, rows);
+  const int K = C * kh * kw;
+  for (long r = r0; r < r1; ++r) {
+    int oy = (int)(r % OH);
+    long t = r / OH;
+    int k = (int)(t % K);
+    long g = t / K;
+    int kx = k % kw, ky = (k / kw) % kh, c = k / (kw * kh);
+    __global float* o = col + r * OW;
+    int iy = oy * stride - pad + ky;
+    if (iy < 0 || iy >= H) {
+      for (int ox = 0; ox < OW; ++ox) o[ox] = 0.f;
+      continue;
+    }
+    __global const float* xr = x + (((n0 + g) * C + c) * H + iy) * (long)W;
+    int lo = ceil_div_pos(pad - kx, stride);
+    int hiv = W - 1 + pad - kx;
+    int hi = hiv < 0 ? -1 : min(OW - 1, hiv / stride);
+    for (int ox = 0; ox < min(lo, OW); ++ox) o[ox] = 0.f;
+    if (stride == 1)
+      for (int ox = lo; ox <= hi; ++ox) o[ox] = xr[ox - pad + kx];
+    else
+      for (int ox = lo; ox <= hi; ++ox) o[ox] = xr[ox * stride - pad + kx];
+    for (int ox = max(hi + 1, lo); ox < OW; ++ox) o[ox] = 0.f;
+  }
+}
+
+// CPU-shaped adjoint of im2col: one work-item owns the image row (g, c, y) and adds the column
+// entries that read it, tap by tap (deterministic order, no atomics).
+__kernel void col2im_rows(long rows, int chunk, __global const float* col, long n0, int C, int H, int W, int kh, int kw,
+                          int stride, int pad, int OH, int OW, __global float* gx) {
+  long r0 = (long)get_global_id(0) * chunk;
+  long r1 = min(r0 + chunk, rows);
+  const int P = OH * OW, K = C * kh * kw;
+  for (long r = r0; r < r1; ++r) {
+    int yy = (int)(r % H);
+    long t = r / H;
+    int c = (int)(t % C);
+    long g = t / C;
+    __global float* o = gx + (((n0 + g) * C + c) * H + yy) * (long)W;
+    for (int xx = 0; xx < W; ++xx) o[xx] = 0.f;
+    for (int ky = 0; ky < kh; ++ky) {
+      int ny = yy + pad - ky;
+      if (ny < 0 || ny % stride) continue;
+      int oy = ny / stride;
+      if (oy >= OH) continue;
+      for (int kx = 0; kx < kw; ++kx) {
+        __global const float* cr = col + (g * K + (c * kh + ky) * kw + kx) * (long)P + oy * OW;
+        int lo = ceil_div_pos(pad - kx, stride);
+        int hiv = W - 1 + pad - kx;
+        if (hiv < 0) continue;
+        int hi = min(OW - 1, hiv / stride);
+        if (stride == 1)
+          for (int ox = lo; ox <= hi; ++ox) o[ox - pad + kx] += cr[ox];
+        else
+          for (int ox = lo; ox <= hi; ++ox) o[ox * stride - pad + kx] += cr[ox];
+      }
+    }
+  }
+}

@@ -26,7 +26,14 @@ inline float unary_op(int op, float x, float a, float b) {
 __kernel void unary(int op, long n, int chunk, __global const float* x, __global float* y, float a, float b) {
   long i0 = (long)get_global_id(0) * chunk;
   long i1 = min(i0 + chunk, n);
-  for (long i = i0; i < i1; ++i) y[i] = unary_op(op, x[i], a, b);
+  // the common ops get their own loops so each is a plain vectorisable stream
+  switch (op) {
+    case U_AFFINE: for (long i = i0; i < i1; ++i) y[i] = x[i] * a + b; break;
+    case U_FILL: for (long i = i0; i < i1; ++i) y[i] = a; break;
+    case U_SQUARE: for (long i = i0; i < i1; ++i) y[i] = x[i] * x[i]; break;
+    case U_CLAMP: for (long i = i0; i < i1; ++i) y[i] = fmin(fmax(x[i], a), b); break;
+    default: for (long i = i0; i < i1; ++i) y[i] = unary_op(op, x[i], a, b);
+  }
 }
 
 enum { B_ADD = 0, B_SUB, B_MUL, B_DIV, B_LRELU_GRAD };
@@ -68,5 +75,64 @@ __kernel void bias_lrelu(long n, int chunk, int C, int S, __global const float* 
   for (long i = i0; i < i1; ++i) {
     float v = x[i] + (has_bias ? bias[(i / S) % C] : 0.f);
     y[i] = (v > 0.f ? v : v * slope) * gain;
+  }
+}
+
+// Plane-wise form of `binary` for operands that are full or broadcast whole (N, C) planes:
+// each work-item handles planes [p0, p1) of S contiguous elements, so the inner loop is a plain
+// vectorisable stream. xs / ys: 1 = the operand is full along S, 0 = one value per plane.
+__kernel void binary_planes(int op, long planes, int chunk, int C, int S,
+                            __global const float* x, long xsN, long xsC, int xs,
+                            __global const float* y, long ysN, long ysC, int ys,
+                            __global float* out, float a, float b) {
+  long p0 = (long)get_global_id(0) * chunk;
+  long p1 = min(p0 + chunk, planes);
+  for (long p = p0; p < p1; ++p) {
+    long n = p / C, c = p % C;
+    __global const float* xp = x + n * xsN + c * xsC;
+    __global const float* yp = y + n * ysN + c * ysC;
+    __global float* o = out + p * S;
+    if (xs && ys) {
+      switch (op) {
+        case B_ADD: for (int s = 0; s < S; ++s) o[s] = xp[s] + yp[s]; break;
+        case B_SUB: for (int s = 0; s < S; ++s) o[s] = xp[s] - yp[s]; break;
+        case B_MUL: for (int s = 0; s < S; ++s) o[s] = xp[s] * yp[s]; break;
+        default: for (int s = 0; s < S; ++s) o[s] = binary_op(op, xp[s], yp[s], a, b);
+      }
+    } else if (xs) {
+      float v = yp[0];
+      switch (op) {
+        case B_ADD: for (int s = 0; s < S; ++s) o[s] = xp[s] + v; break;
+        case B_MUL: for (int s = 0; s < S; ++s) o[s] = xp[s] * v; break;
+        default: for (int s = 0; s < S; ++s) o[s] = binary_op(op, xp[s], v, a, b);
+      }
+    } else if (ys) {
+      float u = xp[0];
+      switch (op) {
+        case B_ADD: for (int s = 0; s < S; ++s) o[s] = u + yp[s]; break;
+        case B_MUL: for (int s = 0; s < S; ++s) o[s] = u * yp[s]; break;
+        default: for (int s = 0; s < S; ++s) o[s] = binary_op(op, u, yp[s], a, b);
+      }
+    } else {
+      float v = binary_op(op, xp[0], yp[0], a, b);
+      for (int s = 0; s < S; ++s) o[s] = v;
+    }
+  }
+}
+
+// Plane-wise bias + leaky ReLU: one bias value per (n, c) plane.
+__kernel void bias_lrelu_planes(long planes, int chunk, int C, int S, __global const float* x,
+                                __global const float* bias, int has_bias, float slope, float gain,
+                                __global float* y) {
+  long p0 = (long)get_global_id(0) * chunk;
+  long p1 = min(p0 + chunk, planes);
+  for (long p = p0; p < p1; ++p) {
+    float bv = has_bias ? bias[p % C] : 0.f;
+    __global const float* xp = x + p * S;
+    __global float* yp = y + p * S;
+    for (int s = 0; s < S; ++s) {
+      float v = xp[s] + bv;
+      yp[s] = (v > 0.f ? v : v * slope) * gain;
+    }
   }
 }

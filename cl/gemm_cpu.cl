@@ -20,57 +20,79 @@
 #define VN 2
 #endif
 #define NB (16 * VN)
-#define PK 256  // k rows per packing work-item
+#define PK 256  // k rows per packing work-item (one row / column block)
+#define PR 8    // k rows per packing work-item (all blocks)
 
-// Ap[b][mb][k][r] = op(A)[mb*RM + r, k0 + k] (0 past M)
+// Ap[b][mb][k][r] = op(A)[mb*RM + r, k] (0 past M), mblocks row blocks.
+// ta == 0: work-item (mb, kb) packs one row block over PK k's (RM row streams along k).
+// ta == 1: work-item (0, kb) packs PR k's of all row blocks (contiguous reads along m).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void pack_a(int ta, int M, int K, __global const float* A, long offA, int lda, long strideA,
+void pack_a(int ta, int M, int K, int mblocks, __global const float* A, long offA, int lda, long strideA,
             __global float* Ap) {
-  const int mb = get_global_id(0), kb = get_global_id(1), b = get_global_id(2);
-  const int mblocks = get_global_size(0);
+  const int kb = get_global_id(1), b = get_global_id(2);
   A += offA + (long)b * strideA;
-  __global float* out = Ap + ((long)b * mblocks + mb) * (long)K * RM;
-  const int m0 = mb * RM;
-  const int k1 = min(K, (kb + 1) * PK);
-  if (m0 + RM <= M) {
-    if (ta) {
-      for (int k = kb * PK; k < k1; ++k) {
-        __global const float* a = A + (long)k * lda + m0;
-#pragma unroll
-        for (int r = 0; r < RM; ++r) out[(long)k * RM + r] = a[r];
-      }
-    } else {
+  Ap += (long)b * mblocks * K * RM;
+  if (!ta) {
+    const int mb = get_global_id(0);
+    __global float* out = Ap + (long)mb * K * RM;
+    const int m0 = mb * RM, k1 = min(K, (kb + 1) * PK);
+    if (m0 + RM <= M) {
       for (int k = kb * PK; k < k1; ++k) {
 #pragma unroll
         for (int r = 0; r < RM; ++r) out[(long)k * RM + r] = A[(long)(m0 + r) * lda + k];
       }
+    } else {
+      for (int k = kb * PK; k < k1; ++k)
+        for (int r = 0; r < RM; ++r) out[(long)k * RM + r] = m0 + r < M ? A[(long)(m0 + r) * lda + k] : 0.f;
     }
-  } else {
-    for (int k = kb * PK; k < k1; ++k)
-      for (int r = 0; r < RM; ++r) {
-        const int m = m0 + r;
-        out[(long)k * RM + r] = m < M ? (ta ? A[(long)k * lda + m] : A[(long)m * lda + k]) : 0.f;
+    return;
+  }
+  const int k1 = min(K, (kb + 1) * PR);
+  for (int k = kb * PR; k < k1; ++k) {
+    __global const float* src = A + (long)k * lda;
+    for (int mb = 0; mb < mblocks; ++mb) {
+      __global float* out = Ap + ((long)mb * K + k) * RM;
+      const int m0 = mb * RM;
+      if (m0 + RM <= M) {
+#pragma unroll
+        for (int r = 0; r < RM; ++r) out[r] = src[m0 + r];
+      } else {
+        for (int r = 0; r < RM; ++r) out[r] = m0 + r < M ? src[m0 + r] : 0.f;
       }
+    }
   }
 }
 
-// Bp[b][nb][k][j] = op(B)[k, n0 + nb*NB + j] (0 past N)
+// Bp[b][nb][k][j] = op(B)[k, n0 + nb*NB + j] (0 past N), nblocks panels.
+// tb == 0: work-item (0, kb) packs PR rows of all panels (contiguous reads along n).
+// tb == 1: work-item (nb, kb) packs one panel over PK k's (NB column streams along k).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void pack_b(int tb, int N, int K, int n0, __global const float* B, long offB, int ldb, long strideB,
+void pack_b(int tb, int N, int K, int n0, int nblocks, __global const float* B, long offB, int ldb, long strideB,
             __global float* Bp) {
-  const int nb = get_global_id(0), kb = get_global_id(1), b = get_global_id(2);
-  const int nblocks = get_global_size(0);
+  const int kb = get_global_id(1), b = get_global_id(2);
   B += offB + (long)b * strideB;
-  __global float* out = Bp + ((long)b * nblocks + nb) * (long)K * NB;
-  const int c0 = n0 + nb * NB;
-  const int k1 = min(K, (kb + 1) * PK);
-  if (c0 + NB <= N && !tb) {
-    for (int k = kb * PK; k < k1; ++k) {
-      __global const float* src = B + (long)k * ldb + c0;
+  Bp += (long)b * nblocks * K * NB;
+  if (!tb) {
+    const int k1 = min(K, (kb + 1) * PR);
+    for (int k = kb * PR; k < k1; ++k) {
+      __global const float* src = B + (long)k * ldb;
+      for (int nb = 0; nb < nblocks; ++nb) {
+        __global float* out = Bp + ((long)nb * K + k) * NB;
+        const int c0 = n0 + nb * NB;
+        if (c0 + NB <= N) {
 #pragma unroll
-      for (int v = 0; v < VN; ++v) vstore16(vload16(v, src), v, out + (long)k * NB);
+          for (int v = 0; v < VN; ++v) vstore16(vload16(0, src + c0 + 16 * v), v, out);
+        } else {
+          for (int j = 0; j < NB; ++j) out[j] = c0 + j < N ? src[c0 + j] : 0.f;
+        }
+      }
     }
-  } else if (c0 + NB <= N) {
+    return;
+  }
+  const int nb = get_global_id(0);
+  __global float* out = Bp + (long)nb * K * NB;
+  const int c0 = n0 + nb * NB, k1 = min(K, (kb + 1) * PK);
+  if (c0 + NB <= N) {
     for (int k = kb * PK; k < k1; ++k) {
       float t[NB];
 #pragma unroll
@@ -80,76 +102,103 @@ void pack_b(int tb, int N, int K, int n0, __global const float* B, long offB, in
     }
   } else {
     for (int k = kb * PK; k < k1; ++k)
-      for (int j = 0; j < NB; ++j) {
-        const int n = c0 + j;
-        out[(long)k * NB + j] = n < N ? (tb ? B[(long)n * ldb + k] : B[(long)k * ldb + n]) : 0.f;
-      }
+      for (int j = 0; j < NB; ++j) out[(long)k * NB + j] = c0 + j < N ? B[(long)(c0 + j) * ldb + k] : 0.f;
   }
 }
 
 // C[b][m, n] = alpha * sum_k Ap * Bpanel + beta * C (beta == 0: C is not read).
+// Work-item (i, nb, b) computes row blocks mb0 + i*mcount ... (+ mcount - 1) against panel nb.
 // Panel nb covers the columns n0 = nbase + nb*NB ...; with shift != 0 (in-place B, N >= NB) the
 // panel actually starts at ns = min(n0, N - NB) and is read at Bp + offBp + ns + k*ldbp; with
-// shift == 0 it is read at Bp + offBp + nb*panelB + k*ldbp.
+// shift == 0 it is read at Bp + offBp + b*strideBp + nb*panelB + k*ldbp (ldbp == NB).
+// packb != 0: the work-item first packs its own panel there from op(B) (tb, B, offB, ldb,
+// strideB), so the panel is written and then reused from this core's cache.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void gemm_micro(int M, int N, int K, float alpha, float beta,
                 __global const float* Ap, long strideAp,
-                __global const float* Bp, long offBp, long panelB, int ldbp, long strideBp, int shift, int nbase,
-                __global float* C, long offC, int ldc, long strideC, int mb0) {
-  const int mb = mb0 + get_global_id(0), nb = get_global_id(1), b = get_global_id(2);
-  const int m0 = mb * RM;
+                __global float* Bp, long offBp, long panelB, int ldbp, long strideBp, int shift, int nbase,
+                __global float* C, long offC, int ldc, long strideC, int mb0, int mcount,
+                int packb, int tb, __global const float* B, long offB, int ldb, long strideB) {
+  const int nb = get_global_id(1), b = get_global_id(2);
   const int n0 = nbase + nb * NB;
   const int ns = shift ? min(n0, N - NB) : n0;
-  __global const float* a = Ap + (long)b * strideAp + (long)mb * K * RM;
-  __global const float* bp = Bp + offBp + (long)b * strideBp + (shift ? (long)ns : (long)nb * panelB);
-
-  float16 acc[RM][VN];
+  __global float* bpw = Bp + offBp + (long)b * strideBp + (shift ? (long)ns : (long)nb * panelB);
+  if (packb) {
+    __global const float* src = B + offB + (long)b * strideB;
+    if (n0 + NB <= N && !tb) {
+      for (int k = 0; k < K; ++k)
 #pragma unroll
-  for (int r = 0; r < RM; ++r)
+        for (int v = 0; v < VN; ++v) vstore16(vload16(0, src + (long)k * ldb + n0 + 16 * v), v, bpw + (long)k * NB);
+    } else if (n0 + NB <= N) {
+      for (int k = 0; k < K; ++k) {
+        float t[NB];
 #pragma unroll
-    for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
-
-  for (int k = 0; k < K; ++k) {
-    float16 bv[VN];
+        for (int j = 0; j < NB; ++j) t[j] = src[(long)(n0 + j) * ldb + k];
 #pragma unroll
-    for (int v = 0; v < VN; ++v) bv[v] = vload16(v, bp);
-#pragma unroll
-    for (int r = 0; r < RM; ++r) {
-      const float16 av = (float16)(a[r]);
-#pragma unroll
-      for (int v = 0; v < VN; ++v) acc[r][v] = fma(av, bv[v], acc[r][v]);
+        for (int v = 0; v < VN; ++v) vstore16(vload16(v, t), v, bpw + (long)k * NB);
+      }
+    } else {
+      for (int k = 0; k < K; ++k)
+        for (int j = 0; j < NB; ++j)
+          bpw[(long)k * NB + j] = n0 + j < N ? (tb ? src[(long)(n0 + j) * ldb + k] : src[(long)k * ldb + n0 + j]) : 0.f;
     }
-    a += RM;
-    bp += ldbp;
   }
-
   C += offC + (long)b * strideC;
-  const bool full = (m0 + RM <= M) && (ns == n0) && (n0 + NB <= N);
-  if (full) {
+  const int mblocks = (M + RM - 1) / RM;
+  const int mfirst = mb0 + get_global_id(0) * mcount;
+  const int mlast = min(mblocks, mfirst + mcount);
+  for (int mb = mfirst; mb < mlast; ++mb) {
+    const int m0 = mb * RM;
+    __global const float* a = Ap + (long)b * strideAp + (long)mb * K * RM;
+    __global const float* bp = bpw;
+
+    float16 acc[RM][VN];
+#pragma unroll
+    for (int r = 0; r < RM; ++r)
+#pragma unroll
+      for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
+
+    for (int k = 0; k < K; ++k) {
+      float16 bv[VN];
+#pragma unroll
+      for (int v = 0; v < VN; ++v) bv[v] = vload16(v, bp);
+#pragma unroll
+      for (int r = 0; r < RM; ++r) {
+        const float16 av = (float16)(a[r]);
+#pragma unroll
+        for (int v = 0; v < VN; ++v) acc[r][v] = fma(av, bv[v], acc[r][v]);
+      }
+      a += RM;
+      bp += ldbp;
+    }
+
+    const bool full = (m0 + RM <= M) && (ns == n0) && (n0 + NB <= N);
+    if (full) {
+#pragma unroll
+      for (int r = 0; r < RM; ++r) {
+        __global float* c = C + (long)(m0 + r) * ldc + n0;
+#pragma unroll
+        for (int v = 0; v < VN; ++v) {
+          float16 o = alpha * acc[r][v];
+          if (beta != 0.f) o = fma((float16)(beta), vload16(v, c), o);
+          vstore16(o, v, c);
+        }
+      }
+      continue;
+    }
 #pragma unroll
     for (int r = 0; r < RM; ++r) {
-      __global float* c = C + (long)(m0 + r) * ldc + n0;
+      if (m0 + r >= M) break;
+      __global float* c = C + (long)(m0 + r) * ldc;
 #pragma unroll
       for (int v = 0; v < VN; ++v) {
-        float16 o = alpha * acc[r][v];
-        if (beta != 0.f) o = fma((float16)(beta), vload16(v, c), o);
-        vstore16(o, v, c);
-      }
-    }
-    return;
-  }
-#pragma unroll
-  for (int r = 0; r < RM; ++r) {
-    if (m0 + r >= M) break;
-    __global float* c = C + (long)(m0 + r) * ldc;
-#pragma unroll
-    for (int v = 0; v < VN; ++v) {
-      float t[16];
-      vstore16(alpha * acc[r][v], 0, t);
-      for (int j = 0; j < 16; ++j) {
-        const int n = ns + v * 16 + j;
-        if (n < n0 || n >= N) continue;
-        c[n] = beta == 0.f ? t[j] : fma(beta, c[n], t[j]);
+        float t[16];
+        vstore16(alpha * acc[r][v], 0, t);
+        for (int j = 0; j < 16; ++j) {
+          const int n = ns + v * 16 + j;
+          if (n < n0 || n >= N) continue;
+          c[n] = beta == 0.f ? t[j] : fma(beta, c[n], t[j]);
+        }
       }
     }
   }

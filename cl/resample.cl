@@ -167,3 +167,72 @@ __kernel void transpose01(long total, int chunk, __global const float* x, int A,
     y[i] = x[((long)a * B + b) * R + r];
   }
 }
+
+// ---- CPU-shaped row kernels: one work-item owns whole output rows and accumulates tap by tap
+// over clamped column ranges, so the inner loops are branch-free streams. ----
+
+inline int ceil_div_pos(int a, int b) { return a <= 0 ? 0 : (a + b - 1) / b; }
+
+// upfirdn2d with up == 1; kk holds the taps in correlation order (the host flips for convolution).
+__kernel void fir_rows(long rows, int chunk, __global const float* x, int H, int W, __global const float* kk, int kh,
+                       int kw, int down, int px0, int py0, int OH, int OW, __global float* y) {
+  long r0 = (long)get_global_id(0) * chunk;
+  long r1 = min(r0 + chunk, rows);
+  for (long r = r0; r < r1; ++r) {
+    long plane = r / OH;
+    int oy = (int)(r % OH);
+    __global float* yr = y + r * OW;
+    for (int ox = 0; ox < OW; ++ox) yr[ox] = 0.f;
+    for (int ky = 0; ky < kh; ++ky) {
+      int iy = oy * down + ky - py0;
+      if (iy < 0 || iy >= H) continue;
+      __global const float* xr = x + (plane * H + iy) * W;
+      for (int kx = 0; kx < kw; ++kx) {
+        float w = kk[ky * kw + kx];
+        int lo = ceil_div_pos(px0 - kx, down);
+        int hiv = W - 1 + px0 - kx;
+        if (hiv < 0) continue;
+        int hi = min(OW - 1, hiv / down);
+        int off = kx - px0;
+        if (down == 1)
+          for (int ox = lo; ox <= hi; ++ox) yr[ox] += w * xr[ox + off];
+        else
+          for (int ox = lo; ox <= hi; ++ox) yr[ox] += w * xr[ox * down + off];
+      }
+    }
+  }
+}
+
+__kernel void bilinear2x_rows(long rows, int chunk, __global const float* x, int H, int W, __global float* y) {
+  long r0 = (long)get_global_id(0) * chunk;
+  long r1 = min(r0 + chunk, rows);
+  const int OH = 2 * H, OW = 2 * W;
+  for (long r = r0; r < r1; ++r) {
+    long plane = r / OH;
+    int oy = (int)(r % OH);
+    int y0, y1;
+    float ly;
+    taps(oy, H, &y0, &y1, &ly);
+    __global const float* a = x + (plane * H + y0) * W;
+    __global const float* b = x + (plane * H + y1) * W;
+    __global float* o = y + r * OW;
+    for (int ox = 0; ox < OW; ++ox) {
+      int x0, x1;
+      float lx;
+      taps(ox, W, &x0, &x1, &lx);
+      float top = (1.f - lx) * a[x0] + lx * a[x1];
+      float bot = (1.f - lx) * b[x0] + lx * b[x1];
+      o[ox] = (1.f - ly) * top + ly * bot;
+    }
+  }
+}
+
+// y[r] = x[r ^ 1] for rows of `row` floats: swaps the two samples of every pair (SEMM's swap()).
+__kernel void swap_pairs(long total, int chunk, __global const float* x, long row, __global float* y) {
+  long i0 = (long)get_global_id(0) * chunk;
+  long i1 = min(i0 + chunk, total);
+  for (long i = i0; i < i1; ++i) {
+    long r = i / row;
+    y[i] = x[(r ^ 1) * row + i % row];
+  }
+}

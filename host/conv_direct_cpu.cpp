@@ -4,8 +4,10 @@
 // kernels are enqueued (the queue is in order).
 #include <algorithm>
 #include <string>
+#include <vector>
 
 #include "host/conv_raw.h"
+#include "host/gemm.h"
 
 namespace semm {
 
@@ -16,6 +18,7 @@ constexpr int kSEG = 16 * kVN;                  // output positions per work-ite
 constexpr int kRW = 3;                          // out channels per backward-weight work-item
 constexpr size_t kL2Budget = size_t(1) << 20;   // bytes a core keeps hot across work-items
 constexpr long kMinStepsPerItem = 400;          // backward weight: 16-pixel steps per work-item
+constexpr int kSmallPlane = 256;                // backward weight on planes up to this many pixels: GEMM
 
 const std::string& options() {
   static const std::string o = "-DRO=" + std::to_string(kRO) + " -DVN=" + std::to_string(kVN);
@@ -30,18 +33,15 @@ bool is_3x3_s1_p1(const ConvDesc& d) {
 // last segment / pixel vector (see the .cl).
 int padded_plane(int H, int W) { return int(round_up(size_t(H + 2) * (W + 2) + kSEG + 16, 16)); }
 
-// out[N][OUTC][H][W] = conv3x3(in[N][INC][H][W]) with weights packed by pack_w(flip).
+// out[N][OUTC][H][W] = conv3x3(in[N][INC][H][W]); flip: w is (INC, OUTC, 3, 3), transposed and flipped.
 void conv3x3_same(int N, int INC, int OUTC, int H, int W, cl_mem in, cl_mem w, int flip, cl_mem out) {
   auto& rt = Runtime::get();
   cl_kernel krp = rt.kernel("conv_direct_cpu", "repitch", options());
-  cl_kernel kpw = rt.kernel("conv_direct_cpu", "pack_w", options());
   cl_kernel kcv = rt.kernel("conv_direct_cpu", "conv3x3", options());
   const int Wp = W + 2, XS = padded_plane(H, W);
   BufferPtr xp = rt.alloc(size_t(N) * INC * XS * sizeof(float));
   launch(krp, {size_t(N) * INC}, {1}, H, W, 1, 1, Wp, XS, in, long(0), xp->mem());
   const int OB = int(cdiv(size_t(OUTC), kRO));
-  BufferPtr wp = rt.alloc(size_t(OB) * INC * 9 * kRO * sizeof(float));
-  launch(kpw, {size_t(OB), size_t(INC)}, {1, 1}, flip, OUTC, INC, w, wp->mem());
   const int rowmode = W >= kSEG;
   const int nsegrow = int(cdiv(size_t(W), kSEG));
   const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, kSEG);
@@ -50,7 +50,7 @@ void conv3x3_same(int N, int INC, int OUTC, int H, int W, cl_mem in, cl_mem w, i
   const int ofirst = size_t(OUTC) * INC * 9 * sizeof(float) <= kL2Budget;
   std::vector<size_t> g = ofirst ? std::vector<size_t>{size_t(OB), S, size_t(N)}
                                  : std::vector<size_t>{S, size_t(OB), size_t(N)};
-  launch(kcv, g, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, ofirst, xp->mem(), wp->mem(), out, long(0));
+  launch(kcv, g, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, ofirst, xp->mem(), w, flip, out, long(0));
 }
 }  // namespace
 
@@ -71,6 +71,21 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
   if (!is_3x3_s1_p1(d)) return false;
   auto& rt = Runtime::get();
+  if (d.H * d.W <= kSmallPlane) {
+    // Small planes: too few pixels per image for the pixel-vectorised kernel, so run one GEMM
+    // over all images: gw (O x 9C) = gy (O x N*HW) * colT (N*HW x 9C).
+    const int P = d.H * d.W, NP = d.N * P, K9 = d.C * 9;
+    BufferPtr colT = rt.alloc(size_t(NP) * K9 * sizeof(float));
+    launch(rt.kernel("conv_direct_cpu", "im2col_t", options()), {size_t(P), size_t(d.N)}, {1, 1}, d.C, d.H, d.W, x,
+           colT->mem());
+    BufferPtr g2 = rt.alloc(size_t(d.O) * NP * sizeof(float));
+    launch(rt.kernel("conv_direct_cpu", "gather_channels", options()), {size_t(d.O), size_t(d.N)}, {1, 1}, d.O, P,
+           d.N, gy, g2->mem());
+    GemmDesc g;
+    g.M = d.O, g.N = K9, g.K = NP, g.lda = NP, g.ldb = K9, g.ldc = K9;
+    gemm_cpu(g, g2->mem(), colT->mem(), gw);
+    return true;
+  }
   cl_kernel krp = rt.kernel("conv_direct_cpu", "repitch", options());
   cl_kernel kbw = rt.kernel("conv_direct_cpu", "conv3x3_bwd_w", options());
   cl_kernel krd = rt.kernel("conv_direct_cpu", "reduce_partials", options());

@@ -33,13 +33,33 @@ int group_size(const ConvDesc& d) {
   return int(std::max<long>(1, std::min<long>(d.N, (64L << 20) / std::max<long>(per, 1))));
 }
 
+// CPU flavour: whole rows per work-item (streams); GPU flavour: one element per work-item.
+size_t row_chunk(long rows, long row_len) {
+  return size_t(std::max<long>(1, std::min<long>(std::max<long>(1, rows / 16), (16384 + row_len - 1) / row_len)));
+}
+bool cpu_rows() { return Runtime::get().flavor() == KernelFlavor::Cpu; }
+
 void im2col(const ConvDesc& d, cl_mem x, int n0, int g, cl_mem col) {
+  if (cpu_rows()) {
+    long rows = long(g) * col_k(d) * d.OH;
+    size_t chunk = row_chunk(rows, d.OW);
+    launch(Runtime::get().kernel("conv", "im2col_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk), x,
+           long(n0), d.C, d.H, d.W, d.kh, d.kw, d.stride, d.pad, d.OH, d.OW, col);
+    return;
+  }
   long total = long(g) * col_k(d) * col_p(d);
   auto [global, local, chunk] = ops::detail::elementwise_launch(total);
   launch(Runtime::get().kernel("conv", "im2col"), {global}, {local}, total, chunk, x, long(n0), d.C, d.H, d.W, d.kh,
          d.kw, d.stride, d.pad, d.OH, d.OW, col);
 }
 void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx) {
+  if (cpu_rows()) {
+    long rows = long(g) * d.C * d.H;
+    size_t chunk = row_chunk(rows, d.W * d.kh * d.kw);
+    launch(Runtime::get().kernel("conv", "col2im_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk), col,
+           long(n0), d.C, d.H, d.W, d.kh, d.kw, d.stride, d.pad, d.OH, d.OW, gx);
+    return;
+  }
   long total = long(g) * d.C * d.H * d.W;
   auto [global, local, chunk] = ops::detail::elementwise_launch(total);
   launch(Runtime::get().kernel("conv", "col2im"), {global}, {local}, total, chunk, col, long(n0), d.C, d.H, d.W, d.kh,

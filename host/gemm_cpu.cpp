@@ -5,12 +5,15 @@
 //   K is walked in chunks of kc (beta = 1 after the first chunk); kc is the whole K when all of
 //   A (M x K) fits the L2 budget, otherwise as large as possible with M x kc in budget, but at
 //   least kMinKC.
-//   For each K chunk, A is packed once; B is packed in N chunks of at most kBpBudget bytes.
-//   Row blocks are launched in groups whose packed A (group x kc) fits the L2 budget; inside a
-//   launch work-items run row block fastest, so a thread keeps one B panel (kc x NB) in L1/L2
-//   while it walks the L2-resident A group.
+//   For each K chunk, A is packed once. Row blocks are launched in groups whose packed A
+//   (group x kc) fits the L2 budget.
+//   Fused path (enough panels): one work-item per B panel packs that panel (kc x NB) into a
+//   scratch slot and runs every row block of the group against it, so the panel is read once
+//   from memory and then stays in its core's L1/L2 while the core walks the L2-resident A group.
+//   Otherwise B is packed by pack_b in N chunks and one work-item runs per (row block, panel),
+//   row block fastest (same reuse, more parallelism for narrow N).
+//   A single row block with B not transposed reads B in place (no reuse to win).
 #include <algorithm>
-#include <cstdlib>
 #include <string>
 
 #include "host/gemm.h"
@@ -26,7 +29,9 @@ constexpr int kPR = 8;                         // k rows per packing work-item, 
 constexpr int kMaxKC = 4608;                   // a B panel (kMaxKC x NB floats) is 576 KiB
 constexpr int kMinKC = 512;
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes of packed A kept hot per core
-static size_t kBpBudget = getenv("BPB") ? size_t(atof(getenv("BPB"))*1048576) : size_t(1) << 20;  // bytes of packed B per N chunk
+constexpr size_t kFusedMinPanels = 16;         // fused packing needs this many (panel, batch) items
+constexpr size_t kFusedBpBudget = size_t(8) << 20;  // bytes of B panels per fused launch
+constexpr size_t kBpBudget = size_t(1) << 20;  // bytes of packed B per N chunk (separate packing)
 
 const std::string& options() {
   static const std::string o = "-DRM=" + std::to_string(kRM) + " -DVN=" + std::to_string(kVN);
@@ -44,19 +49,25 @@ void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
 
   const int M = d.M, N = d.N, K = d.K;
   const int mblocks = int(cdiv(size_t(M), kRM));
+  const size_t nblocks_all = cdiv(size_t(N), kNB);
   const int batchA = d.strideA == 0 ? 1 : d.batch;
   const int batchB = d.strideB == 0 ? 1 : d.batch;
-  // B in place: no reuse across row blocks, so packing would only add traffic.
+  // B in place: a single row block has no reuse, so packing would only add traffic.
   const bool direct_b = !d.tb && mblocks == 1 && N >= kNB;
+  // Fused: each work-item packs its own B panel and runs all row blocks of a group against it
+  // (the panel stays in its core's cache); needs enough panels to keep the cores busy.
+  const bool fused = !direct_b && nblocks_all * size_t(d.batch) >= kFusedMinPanels;
 
   // K chunking: equal chunks of at most kc_max.
   const size_t a_row_bytes = size_t(mblocks) * kRM * sizeof(float);
-  int kc_max = int(std::min<size_t>(kMaxKC, std::max<size_t>(kMinKC, kL2Budget / a_row_bytes)));
+  const int kc_max = int(std::min<size_t>(kMaxKC, std::max<size_t>(kMinKC, kL2Budget / a_row_bytes)));
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
-  // Row-block groups whose packed A fits the budget.
-  const int group = std::max(1, int(std::min<size_t>(size_t(mblocks),
-                                                     kL2Budget / (size_t(kRM) * std::max(kc_even, 1) * 4))));
+  // Row-block groups whose packed A fits the budget, of even size.
+  const int group_max = std::max(1, int(std::min<size_t>(size_t(mblocks),
+                                                         kL2Budget / (size_t(kRM) * std::max(kc_even, 1) * 4))));
+  const int ngroups = int(cdiv(size_t(mblocks), size_t(group_max)));
+  const int group = int(cdiv(size_t(mblocks), size_t(ngroups)));
 
   for (int k0 = 0; k0 == 0 || k0 < K; k0 += kc_even) {
     const int kc = std::min(kc_even, K - k0);
@@ -72,28 +83,34 @@ void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
              int(d.ta), M, kc, mblocks, A, offA, d.lda, d.strideA, ap->mem());
 
     if (direct_b) {
-      launch(kmm, {size_t(mblocks), cdiv(size_t(N), kNB), size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta,
-             ap->mem(), strideAp, B, offB, long(1), d.ldb, d.strideB, 1, 0, C, d.offC, d.ldc, d.strideC, 0);
-      if (K == 0) break;
-      continue;
-    }
-    // Pack B in N chunks whose packed panels (all batches) stay within kBpBudget.
-    const size_t nblocks_all = cdiv(size_t(N), kNB);
-    const size_t panel_bytes = size_t(std::max(kc, 1)) * kNB * sizeof(float) * size_t(batchB);
-    const size_t chunk_blocks = std::max<size_t>(1, std::min(nblocks_all, kBpBudget / panel_bytes));
-    for (size_t nb0 = 0; nb0 < nblocks_all; nb0 += chunk_blocks) {
-      const size_t nbc = std::min(chunk_blocks, nblocks_all - nb0);
-      const int nbase = int(nb0 * kNB);
+      launch(kmm, {1, nblocks_all, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta, ap->mem(), strideAp, B,
+             offB, long(1), d.ldb, d.strideB, 1, 0, C, d.offC, d.ldc, d.strideC, 0, 1, 0, int(d.tb), B, offB, d.ldb,
+             d.strideB);
+    } else {
+      // B panels in N chunks: a packed chunk (all batches) within the budget.
       const long panelB = long(kc) * kNB;
-      const long strideBp = d.strideB == 0 ? 0 : long(nbc) * panelB;
-      BufferPtr bp = rt.alloc(std::max<size_t>(1, size_t(batchB) * nbc * size_t(panelB)) * sizeof(float));
-      if (kc > 0)
-        launch(kpb, {d.tb ? nbc : 1, cdiv(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N,
-               kc, nbase, int(nbc), B, offB, d.ldb, d.strideB, bp->mem());
-      for (int mb0 = 0; mb0 < mblocks; mb0 += group)
-        launch(kmm, {size_t(std::min(group, mblocks - mb0)), nbc, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha,
-               beta, ap->mem(), strideAp, bp->mem(), long(0), panelB, kNB, strideBp, 0, nbase, C, d.offC, d.ldc,
-               d.strideC, mb0);
+      const size_t bbatch = fused ? size_t(d.batch) : size_t(batchB);  // fused: one slot per batch
+      const size_t panel_bytes = size_t(std::max(kc, 1)) * kNB * sizeof(float) * bbatch;
+      const size_t budget = fused ? kFusedBpBudget : kBpBudget;
+      const size_t chunk_min = fused ? std::min(nblocks_all, cdiv(kFusedMinPanels, size_t(d.batch))) : 1;
+      const size_t chunk_blocks = std::max(chunk_min, std::min(nblocks_all, budget / panel_bytes));
+      for (size_t nb0 = 0; nb0 < nblocks_all; nb0 += chunk_blocks) {
+        const size_t nbc = std::min(chunk_blocks, nblocks_all - nb0);
+        const int nbase = int(nb0 * kNB);
+        const long strideBp = (!fused && d.strideB == 0) ? 0 : long(nbc) * panelB;
+        BufferPtr bp = rt.alloc(std::max<size_t>(1, bbatch * nbc * size_t(panelB)) * sizeof(float));
+        if (!fused && kc > 0)
+          launch(kpb, {d.tb ? nbc : 1, cdiv(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N,
+                 kc, nbase, int(nbc), B, offB, d.ldb, d.strideB, bp->mem());
+        for (int mb0 = 0; mb0 < mblocks; mb0 += group) {
+          const int gsize = std::min(group, mblocks - mb0);
+          // fused: one work-item per panel runs the whole group; else one per (row block, panel)
+          launch(kmm, {fused ? 1 : size_t(gsize), nbc, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta,
+                 ap->mem(), strideAp, bp->mem(), long(0), panelB, kNB, strideBp, 0, nbase, C, d.offC, d.ldc,
+                 d.strideC, mb0, fused ? gsize : 1, int(fused && mb0 == 0 && kc > 0), int(d.tb), B, offB, d.ldb,
+                 d.strideB);
+        }
+      }
     }
     if (K == 0) break;
   }

@@ -69,7 +69,8 @@ Tensor upsample_bilinear2x(const Tensor& x);
 Tensor concat(const std::vector<Tensor>& xs, int dim);  // dim 0 (N) or 1 (C)
 Tensor narrow(const Tensor& x, int dim, int64_t start, int64_t length);  // dim 0 or 1
 Tensor flip_w(const Tensor& x);
-Tensor transpose01(const Tensor& x);  // swaps axes 0 and 1 (e.g. conv weight (O,I,k,k) -> (I,O,k,k))
+Tensor transpose01(const Tensor& x);
+Tensor swap_pairs(const Tensor& x);  // rows 2p <-> 2p+1 (SEMM's swap of each pair)  // swaps axes 0 and 1 (e.g. conv weight (O,I,k,k) -> (I,O,k,k))
 Tensor reshape(const Tensor& x, const Shape& shape);
 
 // ---- losses ----------------------------------------------------------------------------------

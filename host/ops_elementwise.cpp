@@ -55,6 +55,26 @@ void binary_raw(int op, const Tensor& a, const Tensor& b, const Tensor& out, flo
   auto [xn, xc, xs] = strides(x);
   auto [yn, yc, ys] = strides(y);
   long n = long(out.numel());
+  auto& rt = Runtime::get();
+  if (rt.flavor() == KernelFlavor::Cpu && o.s >= 64) {
+    // whole planes per work-item: contiguous, vectorisable inner loops
+    long planes = long(o.n * o.c);
+    long chunk = std::max<long>(1, std::min<long>(planes, (65536 + o.s - 1) / o.s));
+    chunk = std::min<long>(chunk, std::max<long>(1, planes / 8));
+    launch(rt.kernel("elementwise", "binary_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, op, planes,
+           int(chunk), int(o.c), int(o.s), a.mem(), xn, xc, int(xs), b.mem(), yn, yc, int(ys), out.mem(), p0, p1);
+    return;
+  }
+  if (rt.flavor() == KernelFlavor::Cpu && o.s == 1 && o.c >= 64) {
+    // (N, C) matrices: rows of C contiguous values are the planes
+    long planes = long(o.n);
+    long chunk = std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + o.c - 1) / o.c));
+    long xr = x.n == o.n ? long(x.c) : 0, yr = y.n == o.n ? long(y.c) : 0;
+    launch(rt.kernel("elementwise", "binary_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, op, planes,
+           int(chunk), 1, int(o.c), a.mem(), xr, 0L, int(x.c == o.c), b.mem(), yr, 0L, int(y.c == o.c), out.mem(), p0,
+           p1);
+    return;
+  }
   auto [global, local, chunk] = detail::elementwise_launch(n);
   cl_kernel k = Runtime::get().kernel("elementwise", "binary");
   launch(k, {global}, {local}, op, n, chunk, int(o.c), int(o.s), a.mem(), xn, xc, xs, b.mem(), yn, yc, ys, out.mem(),
@@ -285,9 +305,18 @@ Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope, float gain) 
     throw std::invalid_argument("bias_lrelu: bias " + shape_str(bias.shape()) + " for input " + shape_str(x.shape()));
   Tensor y = Tensor::empty(x.shape());
   long n = long(x.numel());
+  auto& rt = Runtime::get();
+  if (rt.flavor() == KernelFlavor::Cpu && v.s >= 64) {
+    long planes = long(v.n * v.c);
+    long chunk = std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + v.s - 1) / v.s));
+    launch(rt.kernel("elementwise", "bias_lrelu_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
+           int(chunk), int(v.c), int(v.s), x.mem(), bias.defined() ? bias.mem() : x.mem(), int(bias.defined()), slope,
+           gain, y.mem());
+  } else {
   auto [global, local, chunk] = detail::elementwise_launch(n);
   launch(Runtime::get().kernel("elementwise", "bias_lrelu"), {global}, {local}, n, chunk, int(v.c), int(v.s), x.mem(),
          bias.defined() ? bias.mem() : x.mem(), int(bias.defined()), slope, gain, y.mem());
+  }
   Tensor yc = y.detach();
   Shape bshape = bias.defined() ? bias.shape() : Shape{};
   Shape xshape = x.shape();

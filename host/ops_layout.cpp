@@ -1,5 +1,7 @@
 // Resampling and layout ops; each linear op's backward is its adjoint, recorded as an op whose
 // own backward is the original op (so double backward works).
+#include <algorithm>
+#include <map>
 #include <stdexcept>
 
 #include "host/ops.h"
@@ -14,6 +16,20 @@ void check4(const Tensor& t, const char* what) {
 
 Tensor pad_reflect_adjoint(const Tensor& g, int left, int right, int top, int bottom, int H, int W);
 
+// FIR taps live on the device once per distinct kernel: an upload per call would be a blocking
+// write, i.e. a pipeline stall.
+const Tensor& taps_on_device(const std::vector<float>& k) {
+  static std::map<std::vector<float>, Tensor> cache;
+  auto it = cache.find(k);
+  if (it == cache.end()) it = cache.emplace(k, Tensor::from_host(k, {int64_t(k.size())})).first;
+  return it->second;
+}
+
+size_t rows_per_item(long rows, long row_len) {
+  return size_t(std::max<long>(1, std::min<long>(std::max<long>(1, rows / 16), (16384 + row_len - 1) / row_len)));
+}
+bool cpu_rows() { return Runtime::get().flavor() == KernelFlavor::Cpu; }
+
 Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<float>& k, int kh, int kw, bool corr,
                       int up, int down, int px0, int px1, int py0, int py1) {
   check4(x, "upfirdn2d");
@@ -21,10 +37,19 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
   int OH = (H * up + py0 + py1 - kh) / down + 1, OW = (W * up + px0 + px1 - kw) / down + 1;
   if (OH <= 0 || OW <= 0) throw std::invalid_argument("upfirdn2d: empty output for input " + shape_str(x.shape()));
   Tensor y = Tensor::empty({x.dim(0), x.dim(1), OH, OW});
-  long total = long(y.numel());
-  auto [global, local, chunk] = elementwise_launch(total);
-  launch(Runtime::get().kernel("resample", "upfirdn2d"), {global}, {local}, total, chunk, x.mem(), H, W, kdev.mem(), kh,
-         kw, int(corr), up, down, px0, py0, OH, OW, y.mem());
+  if (cpu_rows() && up == 1) {
+    std::vector<float> kk = k;  // correlation-order taps
+    if (!corr) std::reverse(kk.begin(), kk.end());
+    long rows = long(x.dim(0) * x.dim(1)) * OH;
+    size_t chunk = rows_per_item(rows, long(OW) * kh * kw);
+    launch(Runtime::get().kernel("resample", "fir_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk),
+           x.mem(), H, W, taps_on_device(kk).mem(), kh, kw, down, px0, py0, OH, OW, y.mem());
+  } else {
+    long total = long(y.numel());
+    auto [global, local, chunk] = elementwise_launch(total);
+    launch(Runtime::get().kernel("resample", "upfirdn2d"), {global}, {local}, total, chunk, x.mem(), H, W, kdev.mem(),
+           kh, kw, int(corr), up, down, px0, py0, OH, OW, y.mem());
+  }
   // adjoint: swap up/down, flip the filter, pads from StyleGAN2-ADA's upfirdn2d gradient
   int gx0 = kw - px0 - 1, gx1 = W * up - OW * down + px0 - up + 1;
   int gy0 = kh - py0 - 1, gy1 = H * up - OH * down + py0 - up + 1;
@@ -65,9 +90,16 @@ Tensor bilinear_impl(const Tensor& x) {
   check4(x, "upsample_bilinear2x");
   int H = int(x.dim(2)), W = int(x.dim(3));
   Tensor y = Tensor::empty({x.dim(0), x.dim(1), 2 * H, 2 * W});
-  long total = long(y.numel());
-  auto [global, local, chunk] = elementwise_launch(total);
-  launch(Runtime::get().kernel("resample", "bilinear2x"), {global}, {local}, total, chunk, x.mem(), H, W, y.mem());
+  if (cpu_rows()) {
+    long rows = long(x.dim(0) * x.dim(1)) * 2 * H;
+    size_t chunk = rows_per_item(rows, 8L * W);
+    launch(Runtime::get().kernel("resample", "bilinear2x_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows,
+           int(chunk), x.mem(), H, W, y.mem());
+  } else {
+    long total = long(y.numel());
+    auto [global, local, chunk] = elementwise_launch(total);
+    launch(Runtime::get().kernel("resample", "bilinear2x"), {global}, {local}, total, chunk, x.mem(), H, W, y.mem());
+  }
   return record(y, "upsample_bilinear2x", {x}, [](const Tensor& g, const std::vector<bool>&) {
     return std::vector<Tensor>{bilinear_adjoint(g)};
   });
@@ -109,7 +141,7 @@ Tensor upfirdn2d(const Tensor& x, const std::vector<float>& k, int kh, int kw, i
                  int pady0, int pady1) {
   if (int(k.size()) != kh * kw) throw std::invalid_argument("upfirdn2d: kernel size mismatch");
   if (up < 1 || down < 1) throw std::invalid_argument("upfirdn2d: up and down must be >= 1");
-  Tensor kdev = Tensor::from_host(k, {int64_t(k.size())});
+  const Tensor& kdev = taps_on_device(k);
   return upfirdn2d_impl(x, kdev, k, kh, kw, false, up, down, padx0, padx1, pady0, pady1);
 }
 
@@ -193,6 +225,18 @@ Tensor flip_w(const Tensor& x) {
   launch(Runtime::get().kernel("resample", "flip_w"), {global}, {local}, total, chunk, x.mem(), int(x.dim(-1)), y.mem());
   return record(y, "flip_w", {x}, [](const Tensor& g, const std::vector<bool>&) {
     return std::vector<Tensor>{flip_w(g)};
+  });
+}
+
+Tensor swap_pairs(const Tensor& x) {
+  if (x.dim(0) % 2) throw std::invalid_argument("swap_pairs needs an even batch, got " + shape_str(x.shape()));
+  Tensor y = Tensor::empty(x.shape());
+  long total = long(y.numel());
+  auto [global, local, chunk] = elementwise_launch(total);
+  launch(Runtime::get().kernel("resample", "swap_pairs"), {global}, {local}, total, chunk, x.mem(),
+         long(x.numel() / x.dim(0)), y.mem());
+  return record(y, "swap_pairs", {x}, [](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{swap_pairs(g)};
   });
 }
 

@@ -94,6 +94,8 @@ static Tensor fill(const Shape& shape, uint64_t seed, uint64_t offset, bool norm
 }
 
 Tensor Rng::normal(const Shape& shape, float mean, float std) { return fill(shape, seed_, offset_++, true, std, mean); }
+std::vector<float> Rng::uniform_host(size_t n, float lo, float hi) { return rng_host(seed_, offset_++, n, false, lo, hi); }
+
 Tensor Rng::uniform(const Shape& shape, float lo, float hi) { return fill(shape, seed_, offset_++, false, lo, hi); }
 
 }  // namespace semm

@@ -14,6 +14,8 @@ class Rng {
   explicit Rng(uint64_t seed = 0, uint64_t offset = 0) : seed_(seed), offset_(offset) {}
   Tensor normal(const Shape& shape, float mean = 0.f, float std = 1.f);
   Tensor uniform(const Shape& shape, float lo = 0.f, float hi = 1.f);
+  // The same numbers as uniform(), drawn on the host (values the host must know, e.g. target ages).
+  std::vector<float> uniform_host(size_t n, float lo = 0.f, float hi = 1.f);
   uint64_t seed() const { return seed_; }
   uint64_t offset() const { return offset_; }
   void set_state(uint64_t seed, uint64_t offset) {

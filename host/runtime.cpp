@@ -189,7 +189,9 @@ Runtime::Runtime(const std::string& spec) {
   cl_int err = CL_SUCCESS;
   ctx_ = clCreateContext(nullptr, 1, &dev_, nullptr, nullptr, &err);
   cl_check(err, "clCreateContext");
-  queue_ = clCreateCommandQueue(ctx_, dev_, 0, &err);
+  const char* prof = std::getenv("SEMM_PROFILE");
+  profiling_ = prof && *prof && std::string(prof) != "0";
+  queue_ = clCreateCommandQueue(ctx_, dev_, profiling_ ? CL_QUEUE_PROFILING_ENABLE : 0, &err);
   cl_check(err, "clCreateCommandQueue");
   flavor_ = info_.is_gpu ? KernelFlavor::Gpu : KernelFlavor::Cpu;
   if (const char* k = std::getenv("SEMM_KERNELS")) {
@@ -207,6 +209,7 @@ Runtime::Runtime(const std::string& spec) {
 
 Runtime::~Runtime() {
   if (queue_) clFinish(queue_);
+  if (profiling_) print_profile();
   for (auto& k : kernels_) clReleaseKernel(k.second);
   for (auto& p : programs_) clReleaseProgram(p.second);
   empty_cache();
@@ -326,12 +329,38 @@ void Runtime::reset_peak() {
 void Runtime::finish() { cl_check(clFinish(queue_), "clFinish"); }
 void Runtime::flush() { cl_check(clFlush(queue_), "clFlush"); }
 
+void Runtime::record_profile(cl_kernel k, cl_event ev) {
+  char name[128] = {0};
+  clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof(name) - 1, name, nullptr);
+  cl_check(clWaitForEvents(1, &ev), "clWaitForEvents");
+  cl_ulong a = 0, b = 0;
+  clGetEventProfilingInfo(ev, CL_PROFILING_COMMAND_START, sizeof(a), &a, nullptr);
+  clGetEventProfilingInfo(ev, CL_PROFILING_COMMAND_END, sizeof(b), &b, nullptr);
+  clReleaseEvent(ev);
+  auto& e = profile_[name];
+  e.first += double(b - a) * 1e-6;
+  e.second += 1;
+}
+
+void Runtime::print_profile() const {
+  std::vector<std::pair<double, std::string>> v;
+  double total = 0;
+  for (auto& [n, e] : profile_) v.push_back({e.first, n}), total += e.first;
+  std::sort(v.rbegin(), v.rend());
+  std::fprintf(stderr, "semm profile (SEMM_PROFILE=1; launches serialised): %.1f ms in kernels\n", total);
+  for (auto& [ms, n] : v)
+    std::fprintf(stderr, "  %-28s %10.2f ms %6.1f %%  %8ld launches\n", n.c_str(), ms, 100 * ms / std::max(total, 1e-9),
+                 profile_.at(n).second);
+}
+
 void enqueue(cl_kernel k, const std::vector<size_t>& global, const std::vector<size_t>& local) {
   auto& rt = Runtime::get();
   for (size_t g : global)
     if (g == 0) return;  // empty tensors: nothing to do
+  cl_event ev = nullptr;
   cl_int err = clEnqueueNDRangeKernel(rt.queue(), k, cl_uint(global.size()), nullptr, global.data(),
-                                      local.empty() ? nullptr : local.data(), 0, nullptr, nullptr);
+                                      local.empty() ? nullptr : local.data(), 0, nullptr, rt.profiling() ? &ev : nullptr);
+  if (err == CL_SUCCESS && ev) rt.record_profile(k, ev);
   if (err != CL_SUCCESS) {
     char name[128] = {0};
     clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof(name) - 1, name, nullptr);

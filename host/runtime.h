@@ -97,6 +97,12 @@ class Runtime {
   void finish();
   void flush();
 
+  // SEMM_PROFILE=1: every launch is timed (and serialised); a per-kernel table is printed at exit.
+  bool profiling() const { return profiling_; }
+  void record_profile(cl_kernel k, cl_event ev);
+  void print_profile() const;
+  void reset_profile() { profile_.clear(); }
+
  private:
   explicit Runtime(const std::string& spec);
   cl_program program(const std::string& name, const std::string& options);
@@ -108,6 +114,8 @@ class Runtime {
   DeviceInfo info_;
   KernelFlavor flavor_ = KernelFlavor::Cpu;
   bool verbose_ = true;
+  bool profiling_ = false;
+  std::map<std::string, std::pair<double, long>> profile_;
   std::map<std::string, cl_program> programs_;
   std::map<std::string, cl_kernel> kernels_;
   mutable std::mutex pool_mu_;

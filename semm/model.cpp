@@ -151,6 +151,7 @@ void Model::save_noise(const std::string& path) const {
 void Model::use_random_noise(Rng* rng) { random_noise_ = rng; }
 
 NoiseFn Model::noise_fn() const {
+  if (custom_noise_) return custom_noise_;
   if (random_noise_) {
     Rng* rng = random_noise_;
     return [rng](const std::string&, const Shape& s) { return rng->normal(s); };

@@ -40,6 +40,8 @@ class Model {
   void save_noise(const std::string& path) const;
   // Fresh N(0, 1) maps (B, 1, H, W) from rng on every decode (training).
   void use_random_noise(Rng* rng);
+  // Any other noise source (e.g. maps a caller differentiates); an empty function restores the fixed maps.
+  void set_noise_fn(NoiseFn fn) { custom_noise_ = std::move(fn); }
   NoiseFn noise_fn() const;
 
   // ---- inference ----
@@ -61,6 +63,7 @@ class Model {
   ParamMap params_;
   std::map<std::string, Tensor> fixed_noise_;
   Rng* random_noise_ = nullptr;
+  NoiseFn custom_noise_;
 };
 
 float normalize_age(float years);  // (years - 16) / 52

@@ -208,6 +208,13 @@ std::vector<OpCase> table() {
                      for (int q = 0; q < 6; ++q) r.v[size_t((b * 3 + a) * 6 + q)] = x[0].v[size_t((a * 5 + b) * 6 + q)];
                  return r;
                }});
+  t.push_back({"swap_pairs", {{4, 3, 1, 5}}, [](const V& x) { return ops::swap_pairs(x[0]); },
+               [](const RV& x) {
+                 R::T r = x[0];
+                 for (int b = 0; b < 4; ++b)
+                   for (int q = 0; q < 15; ++q) r.v[size_t(b * 15 + q)] = x[0].v[size_t((b ^ 1) * 15 + q)];
+                 return r;
+               }});
   return t;
 }
 

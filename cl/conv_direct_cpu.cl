@@ -1,0 +1,262 @@
+// CPU-shaped direct 3x3 stride-1 pad-1 convolutions (NCHW, zero padding, cross-correlation),
+// shaped like cl/gemm_cpu.cl: work-group size 1, no local memory, no barriers, register blocks
+// of float16 accumulators.
+//
+// Layouts (Wp = W + 2):
+//   padded input  xp[n][c][XS]: the plane (H+2) x Wp holds x with a zero border of 1, the rest
+//                 of XS (>= (H+2)*Wp + 48) is zero, so every read of a kernel stays in bounds and
+//                 finite without any test in the inner loops.
+//   output positions are "flattened" p = oy*Wp + ox (0 <= ox < Wp): output p reads input
+//                 xp[p + ky*Wp + kx]; positions with ox >= W are computed and discarded.
+// Forward:       y  = conv3x3(xp = pad(x),  w)
+// Backward data: gx = conv3x3(xp = pad(gy), w transposed (c <-> o) and flipped (t -> 8-t)), read in place
+// Backward weight: gw[o][c][t] = sum_n sum_p gyp[n][o][p] * xp[n][c][p + ky*Wp + kx], where gyp is
+//                 gy in the flattened layout (zeros at ox >= W and past H*Wp), accumulated in
+//                 float16 lanes along p, reduced at the end; pixel chunks write partial sums
+//                 that reduce_partials adds up (no atomics).
+#ifndef RO
+#define RO 8
+#endif
+#ifndef VN
+#define VN 2
+#endif
+#define SEG (16 * VN)
+#define RW 3  // out channels per backward-weight work-item (RW x 9 float16 accumulators)
+
+// dst[plane][(y + oy) * dstride + x + ox] = src[plane][y][x]; every other element of the
+// dst plane (plane stride PS) is zero. One work-item per plane.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const float* src, long offSrc,
+             __global float* dst) {
+  const long plane = get_global_id(0);
+  src += offSrc + plane * H * W;
+  dst += plane * PS;
+  int i = 0;
+  const int first = oy * dstride;
+  for (; i < first; ++i) dst[i] = 0.f;
+  for (int yy = 0; yy < H; ++yy) {
+    __global float* row = dst + (yy + oy) * dstride;
+    __global const float* s = src + (long)yy * W;
+    for (int xx = 0; xx < ox; ++xx) row[xx] = 0.f;
+    for (int xx = 0; xx < W; ++xx) row[ox + xx] = s[xx];
+    for (int xx = ox + W; xx < dstride; ++xx) row[xx] = 0.f;
+  }
+  for (i = (H + oy) * dstride; i < PS; ++i) dst[i] = 0.f;
+}
+
+// y[n][oc][oy][ox] = sum_ci sum_t wt(oc, ci, t) * xp[n][ci][p + ky*Wp + kx]. Work-item: RO out
+// channels x SEG flattened positions. The weights are read in place (no packing):
+//   flip == 0 (forward):       w is (OUTC, INC, 3, 3), wt(oc, ci, t) = w[(oc*INC + ci)*9 + t]
+//   flip == 1 (backward data): w is (INC, OUTC, 3, 3), wt(oc, ci, t) = w[(ci*OUTC + oc)*9 + 8 - t]
+// i.e. row pointer wr[r] (out channel, clamped to OUTC-1 past the end: computed, not stored),
+// advanced by cs per in channel, tap t at +t or -t.
+// rowmode: segments are laid along rows (nsegrow per row) so full segments store as vectors;
+// otherwise segments tile the flattened plane (small images). ofirst: out-channel block is the
+// fastest global id (input strip reused across blocks) instead of the segment.
+#define CONV_CI_LOOP(TOFF)                                                          \
+  for (int ci = 0; ci < INC; ++ci) {                                                \
+    const long wo = (long)ci * cs;                                                  \
+    _Pragma("unroll") for (int ky = 0; ky < 3; ++ky) {                              \
+      __global const float* xr = xs + ky * Wp;                                      \
+      _Pragma("unroll") for (int kx = 0; kx < 3; ++kx) {                            \
+        float16 xv[VN];                                                             \
+        _Pragma("unroll") for (int v = 0; v < VN; ++v) xv[v] = vload16(0, xr + kx + 16 * v); \
+        _Pragma("unroll") for (int r = 0; r < RO; ++r) {                            \
+          const float16 wv = (float16)(wr[r][wo + TOFF(ky * 3 + kx)]);              \
+          _Pragma("unroll") for (int v = 0; v < VN; ++v) acc[r][v] = fma(wv, xv[v], acc[r][v]); \
+        }                                                                           \
+      }                                                                             \
+    }                                                                               \
+    xs += XS;                                                                       \
+  }
+#define TPLUS(t) (t)
+#define TMINUS(t) (8 - (t))
+
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, int ofirst,
+             __global const float* xp, __global const float* w, int flip, __global float* y, long offY) {
+  const int ob = ofirst ? get_global_id(0) : get_global_id(1);
+  const int seg = ofirst ? get_global_id(1) : get_global_id(0);
+  const int n = get_global_id(2);
+  const int Wp = W + 2;
+  const int p0 = rowmode ? (seg / nsegrow) * Wp + (seg % nsegrow) * SEG : seg * SEG;
+  __global const float* xs = xp + (long)n * INC * XS + p0;
+  __global const float* wr[RO];
+  const long cs = flip ? (long)OUTC * 9 : 9;
+#pragma unroll
+  for (int r = 0; r < RO; ++r) {
+    const long oc = min(ob * RO + r, OUTC - 1);
+    wr[r] = w + (flip ? oc * 9 : oc * INC * 9);
+  }
+
+  float16 acc[RO][VN];
+#pragma unroll
+  for (int r = 0; r < RO; ++r)
+#pragma unroll
+    for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
+
+  if (flip) {
+    CONV_CI_LOOP(TMINUS)
+  } else {
+    CONV_CI_LOOP(TPLUS)
+  }
+
+  y += offY + (long)n * OUTC * H * W;
+  const int oy0 = p0 / Wp, ox0 = p0 - oy0 * Wp;
+  if (ox0 + SEG <= W && oy0 < H) {
+#pragma unroll
+    for (int r = 0; r < RO; ++r) {
+      const int oc = ob * RO + r;
+      if (oc < OUTC) {
+        __global float* yr = y + ((long)oc * H + oy0) * W + ox0;
+#pragma unroll
+        for (int v = 0; v < VN; ++v) vstore16(acc[r][v], v, yr);
+      }
+    }
+    return;
+  }
+#pragma unroll
+  for (int r = 0; r < RO; ++r) {
+    const int oc = ob * RO + r;
+    if (oc >= OUTC) break;
+    float t[SEG];
+#pragma unroll
+    for (int v = 0; v < VN; ++v) vstore16(acc[r][v], v, t);
+    int oy = oy0, ox = ox0;
+    for (int j = 0; j < SEG; ++j) {
+      if (oy < H && ox < W && (!rowmode || oy == oy0)) y[((long)oc * H + oy) * W + ox] = t[j];
+      if (++ox == Wp) {
+        ox = 0;
+        ++oy;
+      }
+    }
+  }
+}
+
+// Lane i of the result = sum of the lanes of v[i], i < 16.
+inline float16 hsum16(float16* v) {
+  float16 a[8], b[4], c[2];
+#pragma unroll
+  for (int i = 0; i < 8; ++i)
+    a[i] = (float16)(v[2 * i].lo, v[2 * i + 1].lo) + (float16)(v[2 * i].hi, v[2 * i + 1].hi);
+#pragma unroll
+  for (int i = 0; i < 4; ++i) {
+    const float16 u = a[2 * i], w = a[2 * i + 1];
+    b[i] = (float16)(u.s0123, u.s89ab, w.s0123, w.s89ab) + (float16)(u.s4567, u.scdef, w.s4567, w.scdef);
+  }
+#pragma unroll
+  for (int i = 0; i < 2; ++i) {
+    const float16 u = b[2 * i], w = b[2 * i + 1];
+    c[i] = (float16)(u.s01, u.s45, u.s89, u.scd, w.s01, w.s45, w.s89, w.scd) +
+           (float16)(u.s23, u.s67, u.sab, u.sef, w.s23, w.s67, w.sab, w.sef);
+  }
+  return (float16)(c[0].even, c[1].even) + (float16)(c[0].odd, c[1].odd);
+}
+
+// Partial weight gradient of one chunk (images [ng*ipc, ...), flattened pixels [pc*pch, ...)):
+// part[chunk][o][c][t] for RW out channels x cc in channels per work-item.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch, int pchunks, int cc,
+                   __global const float* xp, __global const float* gyp, __global float* part) {
+  const int obk = get_global_id(0), cb = get_global_id(1), chunk = get_global_id(2);
+  const int ng = chunk / pchunks, pc = chunk - ng * pchunks;
+  const int n0 = ng * ipc, n1 = min(N, n0 + ipc);
+  const int q0 = pc * pch, q1 = min(Lp, q0 + pch);
+  const int Wp = W + 2;
+  const int o0 = obk * RW;
+  int orow[RW];
+#pragma unroll
+  for (int r = 0; r < RW; ++r) orow[r] = min(o0 + r, O - 1);  // past the end: recompute the last, not stored
+  part += (long)chunk * O * C * 9;
+  const int c1 = min(C, (cb + 1) * cc);
+  for (int c = cb * cc; c < c1; ++c) {
+    float16 acc[RW][9];
+#pragma unroll
+    for (int r = 0; r < RW; ++r)
+#pragma unroll
+      for (int t = 0; t < 9; ++t) acc[r][t] = (float16)(0.f);
+    for (int n = n0; n < n1; ++n) {
+      __global const float* xs = xp + ((long)n * C + c) * XS;
+      __global const float* g0 = gyp + ((long)n * O + orow[0]) * Lp;
+      __global const float* g1 = gyp + ((long)n * O + orow[1]) * Lp;
+      __global const float* g2 = gyp + ((long)n * O + orow[2]) * Lp;
+      for (int q = q0; q < q1; q += 16) {
+        const float16 gv0 = vload16(0, g0 + q), gv1 = vload16(0, g1 + q), gv2 = vload16(0, g2 + q);
+#pragma unroll
+        for (int ky = 0; ky < 3; ++ky)
+#pragma unroll
+          for (int kx = 0; kx < 3; ++kx) {
+            const float16 xv = vload16(0, xs + q + ky * Wp + kx);
+            acc[0][ky * 3 + kx] = fma(gv0, xv, acc[0][ky * 3 + kx]);
+            acc[1][ky * 3 + kx] = fma(gv1, xv, acc[1][ky * 3 + kx]);
+            acc[2][ky * 3 + kx] = fma(gv2, xv, acc[2][ky * 3 + kx]);
+          }
+      }
+    }
+    // Horizontal sums of the 27 accumulators by a transpose-and-add tree (16 at a time).
+    float16 v[32];
+#pragma unroll
+    for (int r = 0; r < RW; ++r)
+#pragma unroll
+      for (int t = 0; t < 9; ++t) v[r * 9 + t] = acc[r][t];
+#pragma unroll
+    for (int i = RW * 9; i < 32; ++i) v[i] = (float16)(0.f);
+    float sums[32];
+#pragma unroll
+    for (int g = 0; g < 2; ++g) vstore16(hsum16(v + 16 * g), g, sums);
+#pragma unroll
+    for (int r = 0; r < RW; ++r) {
+      if (o0 + r >= O) break;
+#pragma unroll
+      for (int t = 0; t < 9; ++t) part[((long)(o0 + r) * C + c) * 9 + t] = sums[r * 9 + t];
+    }
+  }
+}
+
+// out[i] = sum_j part[j][i], j < nparts, i < len (16 outputs per work-item).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void reduce_partials(int len, int nparts, __global const float* part, __global float* out, long offOut) {
+  const int i0 = get_global_id(0) * 16;
+  out += offOut;
+  if (i0 + 16 <= len) {
+    float16 s = vload16(0, part + i0);
+    for (int j = 1; j < nparts; ++j) s += vload16(0, part + (long)j * len + i0);
+    vstore16(s, 0, out + i0);
+  } else {
+    for (int i = i0; i < len; ++i) {
+      float s = 0.f;
+      for (int j = 0; j < nparts; ++j) s += part[(long)j * len + i];
+      out[i] = s;
+    }
+  }
+}
+
+// Small planes, backward weight as one GEMM over all images (see host/conv_direct_cpu.cpp):
+// colT[n*H*W + p][c*9 + t] = x[n][c][y + ky - 1][x + kx - 1] (0 outside), p = y*W + x.
+// One work-item per (p, n).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void im2col_t(int C, int H, int W, __global const float* x, __global float* colT) {
+  const int p = get_global_id(0), n = get_global_id(1);
+  const int yy = p / W, xx = p - yy * W;
+  __global float* out = colT + ((long)n * H * W + p) * C * 9;
+  x += (long)n * C * H * W;
+  for (int c = 0; c < C; ++c) {
+    __global const float* xc = x + (long)c * H * W;
+#pragma unroll
+    for (int ky = 0; ky < 3; ++ky)
+#pragma unroll
+      for (int kx = 0; kx < 3; ++kx) {
+        const int sy = yy + ky - 1, sx = xx + kx - 1;
+        out[c * 9 + ky * 3 + kx] = (sy >= 0 && sy < H && sx >= 0 && sx < W) ? xc[sy * W + sx] : 0.f;
+      }
+  }
+}
+
+// dst[o][n*P + p] = src[n][o][p]: (N, O, P) -> (O, N*P). One work-item per (o, n).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void gather_channels(int O, int P, int N, __global const float* src, __global float* dst) {
+  const int o = get_global_id(0), n = get_global_id(1);
+  __global const float* s = src + ((long)n * O + o) * P;
+  __global float* d = dst + ((long)o * N + n) * P;
+  for (int i = 0; i < P; ++i) d[i] = s[i];
+}

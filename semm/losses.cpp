@@ -1,0 +1,168 @@
+#include "semm/losses.h"
+
+#include <stdexcept>
+
+#include "semm/expressions.h"
+
+namespace semm {
+
+using namespace ops;
+
+std::map<std::string, float> LossTerms::values() const {
+  std::map<std::string, float> v;
+  std::vector<Tensor> means;
+  std::vector<std::string> names;
+  for (auto& [n, t] : terms) names.push_back(n), means.push_back(mean_all(t.detach()));
+  means.push_back(total.detach());
+  names.push_back("total");
+  Tensor all = concat(means, 0);
+  auto h = all.to_host();
+  for (size_t i = 0; i < names.size(); ++i) v[names[i]] = h[i];
+  return v;
+}
+
+HeadIndex head_index(const SemmConfig& c, const std::vector<float>& label, int rows) {
+  HeadIndex h;
+  for (int r = 0; r < rows; ++r) {
+    const float* l = label.data() + size_t(r) * 30;
+    int e = expression_of_weights(l);
+    if (e < 0) throw std::invalid_argument("label row " + std::to_string(r) + " is not one of the 20 key expressions");
+    h.exp.push_back(e);
+    h.age.push_back(nets::age_group(c, l[29]));
+  }
+  return h;
+}
+
+namespace {
+Tensor ch(const Tensor& x, int c) { return narrow(x, 1, c, 1); }
+Tensor first_half(const Tensor& x) { return narrow(x, 0, 0, x.dim(0) / 2); }
+
+// labels with the age column replaced
+std::vector<float> with_ages(const std::vector<float>& label, const std::vector<float>& ages) {
+  std::vector<float> l = label;
+  for (size_t r = 0; r < ages.size(); ++r) l[r * 30 + 29] = ages[r];
+  return l;
+}
+
+struct DCall {
+  Tensor pe, pa;
+  std::vector<Tensor> feats;
+};
+DCall run_d(const Model& m, const Tensor& x, const std::vector<float>& label, bool feats) {
+  auto out = m.discriminate(x, feats);
+  HeadIndex h = head_index(m.config(), label, int(x.dim(0)));
+  auto [pe, pa] = nets::select_heads(m.config(), out.logits, h.exp, h.age);
+  return {pe, pa, out.features};
+}
+
+// per-sample softplus(sign * De) + softplus(sign * Da)
+Tensor gan(const DCall& d, float sign) { return add(softplus(scale(d.pe, sign)), softplus(scale(d.pa, sign))); }
+
+// (1/7) sum_l mean |f_l(a) - f_l(b)|, b's features carry no gradient
+Tensor feature_matching(const std::vector<Tensor>& fa, const std::vector<Tensor>& fb) {
+  Tensor s;
+  for (size_t l = 0; l < fa.size(); ++l) {
+    Tensor t = l1_loss(fa[l], fb[l].detach());
+    s = s.defined() ? add(s, t) : t;
+  }
+  return scale(s, 1.f / float(fa.size()));
+}
+
+Tensor ages_tensor(const std::vector<float>& a) { return Tensor::from_host(a, {int64_t(a.size()), 1}); }
+Tensor exp_tensor(const std::vector<float>& label, int rows) {
+  std::vector<float> e;
+  for (int r = 0; r < rows; ++r) e.insert(e.end(), label.begin() + r * 30, label.begin() + r * 30 + 29);
+  return Tensor::from_host(e, {rows, 29});
+}
+
+void finish(LossTerms& lt) {
+  for (auto& [n, t] : lt.terms) lt.total = lt.total.defined() ? add(lt.total, mean_all(t)) : mean_all(t);
+}
+}  // namespace
+
+LossTerms generator_losses(const Model& m, const TrainBatch& b, const std::vector<float>& random_age) {
+  const int B = b.batch();
+  if (B % 2 || int(random_age.size()) != B) throw std::invalid_argument("generator_losses: even batch and B ages");
+  const Tensor& X = b.real;
+  const Tensor& Y = b.real_swap;
+  std::vector<float> L = b.label, L_half(L.begin(), L.begin() + (B / 2) * 30);
+  Tensor e29 = exp_tensor(L, B);
+  std::vector<float> own_age;
+  for (int r = 0; r < B; ++r) own_age.push_back(L[size_t(r) * 30 + 29]);
+
+  Latent z = m.encode(X);
+  Tensor rec = m.decode({first_half(z.sp), first_half(z.gl)});
+  Latent zm = m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, e29);
+  Tensor mix = m.decode(zm);
+  Latent za = m.transform_age(z, ages_tensor(random_age));
+  Tensor mix_age = m.decode(za);
+  Latent zc = m.transform_age(m.encode(mix_age), ages_tensor(own_age));
+  Tensor cyc = m.decode(zc);
+  Tensor X_mix = concat({ch(X, 0), swap_pairs(ch(X, 1))}, 1);
+  Tensor mix_seg = m.decode(m.encode(X_mix));
+
+  std::vector<float> L_age = with_ages(L, random_age);
+  DCall d_mix_age = run_d(m, mix_age, L_age, false);
+  DCall d_mix_seg = run_d(m, mix_seg, L, false);
+  DCall d_rec = run_d(m, rec, L_half, true);
+  DCall d_mix = run_d(m, mix, L, true);
+  DCall d_cyc = run_d(m, first_half(cyc), L_half, true);
+  DCall d_real_half, d_real_swap;
+  {
+    NoGrad ng;  // real features are targets
+    d_real_half = run_d(m, first_half(X), L_half, true);
+    d_real_swap = run_d(m, Y, L, true);
+  }
+  Tensor Xh = first_half(X);
+  LossTerms lt;
+  lt.terms["G_L1"] = l1_loss(ch(rec, 0), ch(Xh, 0));
+  lt.terms["G_L1_dpmap"] = l1_loss(ch(rec, 1), ch(Xh, 1));
+  lt.terms["G_L1_mix"] = l1_loss(ch(mix, 0), ch(Y, 0));
+  lt.terms["G_L1_cyc"] = l1_loss(ch(cyc, 0), ch(X, 0));
+  lt.terms["G_L1_cyc_dpmap"] = l1_loss(ch(cyc, 1), ch(X, 1));
+  lt.terms["G_L1_seg"] = scale(l1_loss(ch(mix_seg, 0), ch(X_mix, 0)), 50.f);
+  lt.terms["G_GAN_rec"] = scale(gan(d_rec, -1.f), 0.25f);
+  lt.terms["G_GAN_mix"] = scale(gan(d_mix, -1.f), 0.5f);
+  lt.terms["G_GAN_mix_age"] = scale(gan(d_mix_age, -1.f), 0.5f);
+  lt.terms["G_GAN_mix_seg"] = scale(gan(d_mix_seg, -1.f), 0.5f);
+  lt.terms["G_FM"] = scale(feature_matching(d_rec.feats, d_real_half.feats), 20.f);
+  lt.terms["G_FM_mix"] = scale(feature_matching(d_mix.feats, d_real_swap.feats), 20.f);
+  lt.terms["G_FM_mix_age"] = scale(feature_matching(d_cyc.feats, d_real_half.feats), 20.f);
+  finish(lt);
+  return lt;
+}
+
+LossTerms discriminator_losses(const Model& m, const TrainBatch& b, const std::vector<float>& random_age) {
+  const int B = b.batch();
+  if (B % 2 || int(random_age.size()) != B) throw std::invalid_argument("discriminator_losses: even batch and B ages");
+  const Tensor& X = b.real;
+  std::vector<float> L = b.label, L_half(L.begin(), L.begin() + (B / 2) * 30);
+  Tensor rec, mix, mix_age, mix_seg;
+  {
+    NoGrad ng;  // fakes from frozen E / G / T
+    Latent z = m.encode(X);
+    rec = m.decode({first_half(z.sp), first_half(z.gl)});
+    mix = m.decode(m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B)));
+    mix_age = m.decode(m.transform_age(z, ages_tensor(random_age)));
+    mix_seg = m.decode(m.encode(concat({ch(X, 0), swap_pairs(ch(X, 1))}, 1)));
+  }
+  LossTerms lt;
+  lt.terms["D_real"] = gan(run_d(m, X, L, false), -1.f);
+  lt.terms["D_rec"] = scale(gan(run_d(m, rec, L_half, false), 1.f), 0.25f);
+  lt.terms["D_mix"] = scale(gan(run_d(m, mix, L, false), 1.f), 0.25f);
+  lt.terms["D_mix_age"] = scale(gan(run_d(m, mix_age, with_ages(L, random_age), false), 1.f), 0.25f);
+  lt.terms["D_mix_seg"] = scale(gan(run_d(m, mix_seg, L, false), 1.f), 0.25f);
+  finish(lt);
+  return lt;
+}
+
+Tensor r1_penalty(const Model& m, const TrainBatch& b) {
+  Tensor x = b.real.detach().clone().set_requires_grad(true);
+  DCall d = run_d(m, x, b.label, false);
+  Tensor s = scale(add(sum_all(d.pe), sum_all(d.pa)), 0.5f);
+  Tensor g = grad({s}, {x}, {}, true)[0];
+  Tensor sq = sum(square(g), {1, 2, 3});  // per sample
+  return scale(sq, 5.f);
+}
+
+}  // namespace semm
