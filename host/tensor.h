@@ -53,8 +53,8 @@ class Tensor {
   bool requires_grad() const { return impl_->requires_grad; }
   Tensor& set_requires_grad(bool r = true);
   Tensor grad() const { return impl_->grad ? Tensor(impl_->grad) : Tensor(); }
-  void set_grad(const Tensor& g) { impl_->grad = g.impl_; }
-  void zero_grad() { impl_->grad.reset(); }
+  void set_grad(const Tensor& g) const { impl_->grad = g.impl_; }  // handle semantics: the tensor is shared
+  void zero_grad() const { impl_->grad.reset(); }
   bool is_leaf() const { return !impl_->grad_fn; }
   const std::shared_ptr<Node>& grad_fn() const { return impl_->grad_fn; }
 

@@ -1,15 +1,87 @@
+// `semm train`: argument parsing, the training loop with progress, CSV, loss curves, sample
+// sheets, checkpoints (periodic, on SIGINT / SIGTERM, at the end) and exact resume.
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
 
+#include "preprocess/dataset.h"
+#include "preprocess/synthetic.h"
 #include "semm/cli.h"
+#include "semm/train_eval.h"
+#include "semm/train_log.h"
+#include "semm/trainer.h"
+#include "semm/train_run.h"
 
 namespace semm::cli {
-// Placeholders until the trainer lands (issue: training).
-int cmd_train(int, char**) {
-  std::fprintf(stderr, "semm train: not available in this build yet\n");
-  return 1;
+
+namespace fs = std::filesystem;
+
+namespace {
+const char* kTrainHelp =
+    "usage: semm train (--data DIR | --synthetic N_IDS) --out RUN_DIR [options]\n"
+    "  --data DIR            FaceScape layout: DIR/<id>/dpmap/<k>_<name>.png + DIR/<id>/mask_simp_v6/...\n"
+    "  --synthetic N         generate N synthetic identities x 20 expressions into RUN_DIR/synthetic\n"
+    "  --clean-list FILE     keep only the (id, expression) pairs listed (predef/clean_data.txt)\n"
+    "  --info-list FILE      ages ('id gender age'); default DIR/info_list.txt\n"
+    "  --config NAME         paper | small | tiny (default tiny)\n"
+    "  --iters N             iterations, each one D step + one G step (default 1000)\n"
+    "  --batch P             pairs per step (2P maps; default 2)\n"
+    "  --seed S              seed of weights, data order, noise and target ages (default 0)\n"
+    "  --checkpoint-every K  iterations between checkpoints (default 100)\n"
+    "  --sample-every K      iterations between sample sheets (default = checkpoint-every)\n"
+    "  --resume              continue RUN_DIR/latest.safetensors exactly\n"
+    "  --freeze-tage         never step T_age (reproduces the original trainer)\n"
+    "  --no-progress         no progress bar\n"
+    "  --device SPEC         OpenCL device (<platform>:<device>, gpu, cpu or a name substring)\n"
+    "Writes RUN_DIR/latest.safetensors, losses.csv, loss_curve.png, samples/iter_*.png, config.txt.\n";
+
+std::string arg_value(int& i, int argc, char** argv) {
+  if (i + 1 >= argc) throw std::invalid_argument(std::string("missing value after ") + argv[i]);
+  return argv[++i];
 }
+}  // namespace
+
+int cmd_train(int argc, char** argv) {
+  TrainRunOptions o;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::printf("%s", kTrainHelp);
+      return 0;
+    } else if (a == "--data") o.data = arg_value(i, argc, argv);
+    else if (a == "--synthetic") o.synthetic_ids = std::stoi(arg_value(i, argc, argv));
+    else if (a == "--clean-list") o.clean_list = arg_value(i, argc, argv);
+    else if (a == "--info-list") o.info_list = arg_value(i, argc, argv);
+    else if (a == "--config") o.config = arg_value(i, argc, argv);
+    else if (a == "--out") o.out = arg_value(i, argc, argv);
+    else if (a == "--iters") o.iters = std::stol(arg_value(i, argc, argv));
+    else if (a == "--batch") o.pairs = std::stoi(arg_value(i, argc, argv));
+    else if (a == "--seed") o.seed = std::stoull(arg_value(i, argc, argv));
+    else if (a == "--checkpoint-every") o.checkpoint_every = std::stol(arg_value(i, argc, argv));
+    else if (a == "--sample-every") o.sample_every = std::stol(arg_value(i, argc, argv));
+    else if (a == "--resume") o.resume = true;
+    else if (a == "--freeze-tage") o.freeze_tage = true;
+    else if (a == "--no-progress") o.progress = false;
+    else if (a == "--device") o.device = arg_value(i, argc, argv);
+    else if (a == "--stop-after") o.stop_after = std::stol(arg_value(i, argc, argv));  // testing: simulate an interruption
+    else {
+      std::fprintf(stderr, "semm train: unknown option '%s' (see semm train --help)\n", a.c_str());
+      return 2;
+    }
+  }
+  if (o.out.empty() || (o.data.empty() == (o.synthetic_ids <= 0))) {
+    std::fprintf(stderr, "semm train: need --out and exactly one of --data / --synthetic (see semm train --help)\n");
+    return 2;
+  }
+  return run_training(o);
+}
+
 int cmd_demo(int, char**) {
   std::fprintf(stderr, "semm demo: not available in this build yet\n");
   return 1;
 }
+
 }  // namespace semm::cli

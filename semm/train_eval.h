@@ -1,0 +1,33 @@
+// Held-out evaluation of a model during training: reconstruction L1 of the displacement channel
+// and F1 (1 px) of the wrinkle lines extracted from the reconstruction against the truth.
+#pragma once
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+#include "semm/model.h"
+
+namespace semm {
+
+struct HeldOutSample {
+  cv::Mat x;      // CV_32F displacement in [-1, 1)
+  cv::Mat lines;  // CV_8U ground-truth line map (255 = line)
+};
+
+struct EvalResult {
+  double l1_disp = 0;  // mean |rec_d - x_d|
+  double f1_1px = 0;   // lines of the reconstruction vs the truth
+  int n = 0;
+};
+
+// n_ids synthetic identities the training set does not contain (seed differs), all 20 expressions.
+std::vector<HeldOutSample> synthetic_heldout(int n_ids, uint64_t seed);
+EvalResult evaluate(const Model& m, const std::vector<HeldOutSample>& samples);
+// (1, 2, 256, 256) network input of a displacement map and its line map (§9.4, §9.5).
+Tensor network_input(const cv::Mat& x, const cv::Mat& lines);
+
+// Sample sheet: input | reconstruction | expression edits | ages 20 / 45 / 65, as shaded renders.
+cv::Mat sample_sheet(const Model& m, const HeldOutSample& s);
+
+}  // namespace semm

@@ -1,0 +1,68 @@
+// The SEMM training loop (spec §1.4-§1.5, §8): alternating D and G steps on fresh minibatches,
+// lazy R1 every 16 D steps, two Adam optimisers, checkpoints that resume bit-exactly.
+#pragma once
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "host/optim.h"
+#include "semm/losses.h"
+
+namespace semm {
+
+struct TrainerOptions {
+  bool freeze_tage = false;  // true reproduces the original trainer (T_age never stepped)
+  float lr = 0.002f;
+  int r1_every = 16;
+  float r1_weight = 16.f;  // the lazy-R1 scale (= r1_every in the original)
+  uint64_t seed = 0;
+};
+
+struct StepReport {
+  bool generator = false;  // false: a D step
+  bool r1 = false;
+  std::map<std::string, float> losses;  // means of every term (+ "total", "D_R1" / "r1_total" on R1 steps)
+  float grad_sq = 0;                    // squared norm of the step's gradients (finiteness check)
+};
+
+class Trainer {
+ public:
+  Trainer(Model& model, const TrainerOptions& opt);
+
+  // One call of the original loop: even calls are D steps (+ R1 on every 16th), odd calls G steps.
+  StepReport step(const TrainBatch& batch);
+  long calls() const { return calls_; }
+  long d_steps() const { return d_steps_; }
+
+  // Checkpoint = weights + both Adam states + RNG + counters (+ caller metadata, e.g. the data
+  // sampler's state), written atomically.
+  void save(const std::string& path, const std::map<std::string, std::string>& meta = {}) const;
+  // Restores everything save() wrote; returns the caller metadata.
+  std::map<std::string, std::string> load(const std::string& path);
+
+  Rng& rng() { return rng_; }
+  Adam& optimizer_g() { return opt_g_; }
+  Adam& optimizer_d() { return opt_d_; }
+  const std::vector<std::string>& g_names() const { return g_names_; }
+
+ private:
+  StepReport d_step(const TrainBatch& b);
+  StepReport g_step(const TrainBatch& b);
+  float apply(Adam& opt, const std::vector<Tensor>& params, const std::vector<Tensor>& grads);
+
+  Model& m_;
+  TrainerOptions opt_;
+  Rng rng_;
+  Adam opt_g_, opt_d_;
+  std::vector<Tensor> g_params_, d_params_;
+  std::vector<std::string> g_names_, d_names_;
+  long calls_ = 0, d_steps_ = 0;
+};
+
+// Thrown when a loss or gradient is NaN / Inf; the step's update is not applied.
+struct NonFiniteError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace semm
