@@ -236,3 +236,30 @@ __kernel void swap_pairs(long total, int chunk, __global const float* x, long ro
     y[i] = x[(r ^ 1) * row + i % row];
   }
 }
+
+// Row form of the bilinear adjoint: one work-item owns input row iy and gathers the (at most four)
+// output rows and columns that read it, with the same weights as bilinear2x.
+__kernel void bilinear2x_adjoint_rows(long rows, int chunk, __global const float* g, int H, int W, __global float* gx) {
+  long r0 = (long)get_global_id(0) * chunk;
+  long r1 = min(r0 + chunk, rows);
+  const int OH = 2 * H, OW = 2 * W;
+  for (long r = r0; r < r1; ++r) {
+    long plane = r / H;
+    int iy = (int)(r % H);
+    __global float* o = gx + r * W;
+    for (int ix = 0; ix < W; ++ix) o[ix] = 0.f;
+    for (int oy = max(2 * iy - 2, 0); oy <= min(2 * iy + 2, OH - 1); ++oy) {
+      float wy = tap_weight(oy, H, iy);
+      if (wy == 0.f) continue;
+      __global const float* gr = g + (plane * OH + oy) * OW;
+      for (int ox = 0; ox < OW; ++ox) {  // scatter within the owned row: each ox feeds x0 and x1
+        int x0, x1;
+        float lx;
+        taps(ox, W, &x0, &x1, &lx);
+        float v = wy * gr[ox];
+        o[x0] += (1.f - lx) * v;
+        o[x1] += lx * v;
+      }
+    }
+  }
+}

@@ -41,20 +41,32 @@ inline float cos2pi_poly(float u) {  // cos(2*pi*u) for u in [0, 1)
   return s * p;
 }
 
+// Element i takes lane i % 4 of the Philox block i / 4: uniforms from the four words, normals
+// from the two Box-Muller pairs (x, y) and (z, w) (cosine and sine branch).
+inline float draw(uint4 r, int lane, int normal, float a, float b) {
+  if (!normal) {
+    uint w = lane == 0 ? r.x : lane == 1 ? r.y : lane == 2 ? r.z : r.w;
+    return u24(w) * (b - a) + a;  // U[a, b)
+  }
+  uint w1 = lane < 2 ? r.x : r.z, w2 = lane < 2 ? r.y : r.w;
+  float u1 = (float)((w1 >> 8) + 1u) * (1.0f / 16777216.0f);  // (0, 1]
+  float u2 = u24(w2);
+  if (lane & 1) u2 = u2 < 0.25f ? u2 + 0.75f : u2 - 0.25f;  // sin(2 pi u) = cos(2 pi (u - 1/4))
+  float v = sqrt(-2.0f * ln_poly(u1)) * cos2pi_poly(u2);
+  return v * a + b;  // mean b, std a
+}
+
 __kernel void rng_fill(long n, int chunk, uint seed_lo, uint seed_hi, uint off_lo, uint off_hi, int normal,
                        float a, float b, __global float* y) {
   long i0 = (long)get_global_id(0) * chunk;
   long i1 = min(i0 + chunk, n);
+  long blk = -1;
+  uint4 r = (uint4)(0u);
   for (long i = i0; i < i1; ++i) {
-    uint4 r = philox((uint4)((uint)i, (uint)(i >> 32), off_lo, off_hi), (uint2)(seed_lo, seed_hi));
-    float v;
-    if (normal) {
-      float u1 = (float)((r.x >> 8) + 1u) * (1.0f / 16777216.0f);  // (0, 1]
-      v = sqrt(-2.0f * ln_poly(u1)) * cos2pi_poly(u24(r.y));
-      v = v * a + b;  // mean b, std a
-    } else {
-      v = u24(r.x) * (b - a) + a;  // U[a, b)
+    if ((i >> 2) != blk) {
+      blk = i >> 2;
+      r = philox((uint4)((uint)blk, (uint)(blk >> 32), off_lo, off_hi), (uint2)(seed_lo, seed_hi));
     }
-    y[i] = v;
+    y[i] = draw(r, (int)(i & 3), normal, a, b);
   }
 }

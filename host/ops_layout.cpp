@@ -108,10 +108,17 @@ Tensor bilinear_impl(const Tensor& x) {
 Tensor bilinear_adjoint(const Tensor& g) {
   int H = int(g.dim(2)) / 2, W = int(g.dim(3)) / 2;
   Tensor gx = Tensor::empty({g.dim(0), g.dim(1), H, W});
-  long total = long(gx.numel());
-  auto [global, local, chunk] = elementwise_launch(total);
-  launch(Runtime::get().kernel("resample", "bilinear2x_adjoint"), {global}, {local}, total, chunk, g.mem(), H, W,
-         gx.mem());
+  if (cpu_rows()) {
+    long rows = long(g.dim(0) * g.dim(1)) * H;
+    size_t chunk = rows_per_item(rows, 16L * W);
+    launch(Runtime::get().kernel("resample", "bilinear2x_adjoint_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1},
+           rows, int(chunk), g.mem(), H, W, gx.mem());
+  } else {
+    long total = long(gx.numel());
+    auto [global, local, chunk] = elementwise_launch(total);
+    launch(Runtime::get().kernel("resample", "bilinear2x_adjoint"), {global}, {local}, total, chunk, g.mem(), H, W,
+           gx.mem());
+  }
   return record(gx, "upsample_bilinear2x_adjoint", {g}, [](const Tensor& gg, const std::vector<bool>&) {
     return std::vector<Tensor>{bilinear_impl(gg)};
   });

@@ -67,15 +67,21 @@ float cos2pi_poly(float u) {
 std::vector<float> rng_host(uint64_t seed, uint64_t offset, size_t n, bool normal, float a, float b) {
   std::vector<float> out(n);
   for (size_t i = 0; i < n; ++i) {
-    U4 r = philox({uint32_t(i), uint32_t(uint64_t(i) >> 32), uint32_t(offset), uint32_t(offset >> 32)},
-                  uint32_t(seed), uint32_t(seed >> 32));
+    uint64_t blk = uint64_t(i) >> 2;
+    int lane = int(i & 3);
+    U4 r = philox({uint32_t(blk), uint32_t(blk >> 32), uint32_t(offset), uint32_t(offset >> 32)}, uint32_t(seed),
+                  uint32_t(seed >> 32));
     float v;
     if (normal) {
-      float u1 = float((r.x >> 8) + 1u) * (1.0f / 16777216.0f);
-      v = std::sqrt(-2.0f * ln_poly(u1)) * cos2pi_poly(u24(r.y));
+      uint32_t w1 = lane < 2 ? r.x : r.z, w2 = lane < 2 ? r.y : r.w;
+      float u1 = float((w1 >> 8) + 1u) * (1.0f / 16777216.0f);
+      float u2 = u24(w2);
+      if (lane & 1) u2 = u2 < 0.25f ? u2 + 0.75f : u2 - 0.25f;
+      v = std::sqrt(-2.0f * ln_poly(u1)) * cos2pi_poly(u2);
       v = v * a + b;
     } else {
-      v = u24(r.x) * (b - a) + a;
+      uint32_t w = lane == 0 ? r.x : lane == 1 ? r.y : lane == 2 ? r.z : r.w;
+      v = u24(w) * (b - a) + a;
     }
     out[i] = v;
   }
