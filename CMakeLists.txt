@@ -19,6 +19,10 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(OpenEXR REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+option(SEMM_WITH_MPI "Data-parallel training with MPI (on when found)" ON)
+if(SEMM_WITH_MPI)
+  find_package(MPI COMPONENTS CXX)
+endif()
 
 # --- kernels: cl/*.cl embedded as strings -------------------------------------------------
 file(GLOB SEMM_CL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cl/*.cl)
@@ -56,6 +60,15 @@ target_include_directories(semm PUBLIC
   $<INSTALL_INTERFACE:include/semm>)
 target_link_libraries(semm PUBLIC OpenCL::OpenCL ${OpenCV_LIBS} Eigen3::Eigen OpenEXR::OpenEXR Threads::Threads)
 target_link_libraries(semm PRIVATE nlohmann_json::nlohmann_json)
+if(SEMM_WITH_MPI AND MPI_CXX_FOUND)
+  target_link_libraries(semm PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(semm PUBLIC SEMM_HAVE_MPI=1)
+  message(STATUS "semm: MPI data-parallel training enabled (${MPI_CXX_LIBRARIES})")
+  set(SEMM_EXPORT_MPI ON)
+else()
+  message(STATUS "semm: built without MPI")
+  set(SEMM_EXPORT_MPI OFF)
+endif()
 target_include_directories(semm PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 # --- install + exported package: find_package(semm) / semm::semm -----------------------------

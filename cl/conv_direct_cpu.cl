@@ -52,7 +52,7 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
 // advanced by cs per in channel, tap t at +t or -t.
 // rowmode: segments are laid along rows (nsegrow per row) so full segments store as vectors;
 // otherwise segments tile the flattened plane (small images). ofirst: out-channel block is the
-// fastest global id (input strip reused across blocks) instead of the segment.
+// fastest global id (input strip reused across blocks) instead of the segment (of all images).
 #define CONV_CI_LOOP(TOFF)                                                          \
   for (int ci = 0; ci < INC; ++ci) {                                                \
     const long wo = (long)ci * cs;                                                  \
@@ -73,11 +73,13 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
 #define TMINUS(t) (8 - (t))
 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, int ofirst,
+void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, int ofirst, int nseg,
              __global const float* xp, __global const float* w, int flip, __global float* y, long offY) {
+  // ofirst: ids (ob, seg, n); otherwise (n*nseg + seg, ob, 0), so a block's weights stay in
+  // cache over the segments of all images.
   const int ob = ofirst ? get_global_id(0) : get_global_id(1);
-  const int seg = ofirst ? get_global_id(1) : get_global_id(0);
-  const int n = get_global_id(2);
+  const int seg = ofirst ? get_global_id(1) : get_global_id(0) % nseg;
+  const int n = ofirst ? get_global_id(2) : get_global_id(0) / nseg;
   const int Wp = W + 2;
   const int p0 = rowmode ? (seg / nsegrow) * Wp + (seg % nsegrow) * SEG : seg * SEG;
   __global const float* xs = xp + (long)n * INC * XS + p0;

@@ -111,6 +111,7 @@ void pack_b(int tb, int N, int K, int n0, int nblocks, __global const float* B, 
 // Panel nb covers the columns n0 = nbase + nb*NB ...; with shift != 0 (in-place B, N >= NB) the
 // panel actually starts at ns = min(n0, N - NB) and is read at Bp + offBp + ns + k*ldbp; with
 // shift == 0 it is read at Bp + offBp + b*strideBp + nb*panelB + k*ldbp (ldbp == NB).
+// ctr != 0: C is stored transposed (element (m, n) at C[n*ldc + m]), for C^T = op(B)^T op(A)^T.
 // packb != 0: the work-item first packs its own panel there from op(B) (tb, B, offB, ldb,
 // strideB), so the panel is written and then reused from this core's cache.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
@@ -118,86 +119,108 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
                 __global const float* Ap, long strideAp,
                 __global float* Bp, long offBp, long panelB, int ldbp, long strideBp, int shift, int nbase,
                 __global float* C, long offC, int ldc, long strideC, int mb0, int mcount,
-                int packb, int tb, __global const float* B, long offB, int ldb, long strideB) {
-  const int nb = get_global_id(1), b = get_global_id(2);
-  const int n0 = nbase + nb * NB;
-  const int ns = shift ? min(n0, N - NB) : n0;
-  __global float* bpw = Bp + offBp + (long)b * strideBp + (shift ? (long)ns : (long)nb * panelB);
+                int packb, int tb, __global const float* B, long offB, int ldb, long strideB,
+                int pcount, int npanels, int ctr) {
+  const int b = get_global_id(2);
+  // fused: panels nbf .. nbf + pcount - 1 of this chunk, packed row by row (pcount*NB
+  // contiguous floats of each row of B) so the reads stream.
+  const int nbf = get_global_id(1) * pcount;
+  const int pn = min(pcount, npanels - nbf);
   if (packb) {
     __global const float* src = B + offB + (long)b * strideB;
-    if (n0 + NB <= N && !tb) {
-      for (int k = 0; k < K; ++k)
-#pragma unroll
-        for (int v = 0; v < VN; ++v) vstore16(vload16(0, src + (long)k * ldb + n0 + 16 * v), v, bpw + (long)k * NB);
-    } else if (n0 + NB <= N) {
+    __global float* dst = Bp + offBp + (long)b * strideBp + (long)nbf * panelB;
+    const int c0 = nbase + nbf * NB;
+    if (c0 + pn * NB <= N && !tb) {
       for (int k = 0; k < K; ++k) {
-        float t[NB];
+        __global const float* row = src + (long)k * ldb + c0;
+        for (int pi = 0; pi < pn; ++pi)
 #pragma unroll
-        for (int j = 0; j < NB; ++j) t[j] = src[(long)(n0 + j) * ldb + k];
-#pragma unroll
-        for (int v = 0; v < VN; ++v) vstore16(vload16(v, t), v, bpw + (long)k * NB);
+          for (int v = 0; v < VN; ++v)
+            vstore16(vload16(0, row + pi * NB + 16 * v), v, dst + pi * panelB + (long)k * NB);
       }
     } else {
-      for (int k = 0; k < K; ++k)
-        for (int j = 0; j < NB; ++j)
-          bpw[(long)k * NB + j] = n0 + j < N ? (tb ? src[(long)(n0 + j) * ldb + k] : src[(long)k * ldb + n0 + j]) : 0.f;
+      for (int pi = 0; pi < pn; ++pi) {
+        __global float* bpw = dst + pi * panelB;
+        const int n0 = c0 + pi * NB;
+        if (n0 + NB <= N) {  // tb
+          for (int k = 0; k < K; ++k) {
+            float t[NB];
+#pragma unroll
+            for (int j = 0; j < NB; ++j) t[j] = src[(long)(n0 + j) * ldb + k];
+#pragma unroll
+            for (int v = 0; v < VN; ++v) vstore16(vload16(v, t), v, bpw + (long)k * NB);
+          }
+        } else {
+          for (int k = 0; k < K; ++k)
+            for (int j = 0; j < NB; ++j)
+              bpw[(long)k * NB + j] =
+                  n0 + j < N ? (tb ? src[(long)(n0 + j) * ldb + k] : src[(long)k * ldb + n0 + j]) : 0.f;
+        }
+      }
     }
   }
   C += offC + (long)b * strideC;
-  const int mblocks = (M + RM - 1) / RM;
-  const int mfirst = mb0 + get_global_id(0) * mcount;
-  const int mlast = min(mblocks, mfirst + mcount);
-  for (int mb = mfirst; mb < mlast; ++mb) {
-    const int m0 = mb * RM;
-    __global const float* a = Ap + (long)b * strideAp + (long)mb * K * RM;
-    __global const float* bp = bpw;
+  for (int pi = 0; pi < pn; ++pi) {
+    const int nb = nbf + pi;
+    const int n0 = nbase + nb * NB;
+    const int ns = shift ? min(n0, N - NB) : n0;
+    __global const float* bpw = Bp + offBp + (long)b * strideBp + (shift ? (long)ns : (long)nb * panelB);
+    const int mblocks = (M + RM - 1) / RM;
+    const int mfirst = mb0 + get_global_id(0) * mcount;
+    const int mlast = min(mblocks, mfirst + mcount);
+    for (int mb = mfirst; mb < mlast; ++mb) {
+      const int m0 = mb * RM;
+      __global const float* a = Ap + (long)b * strideAp + (long)mb * K * RM;
+      __global const float* bp = bpw;
 
-    float16 acc[RM][VN];
+      float16 acc[RM][VN];
 #pragma unroll
-    for (int r = 0; r < RM; ++r)
+      for (int r = 0; r < RM; ++r)
 #pragma unroll
-      for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
+        for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
 
-    for (int k = 0; k < K; ++k) {
-      float16 bv[VN];
+      for (int k = 0; k < K; ++k) {
+        float16 bv[VN];
 #pragma unroll
-      for (int v = 0; v < VN; ++v) bv[v] = vload16(v, bp);
+        for (int v = 0; v < VN; ++v) bv[v] = vload16(v, bp);
 #pragma unroll
-      for (int r = 0; r < RM; ++r) {
-        const float16 av = (float16)(a[r]);
+        for (int r = 0; r < RM; ++r) {
+          const float16 av = (float16)(a[r]);
 #pragma unroll
-        for (int v = 0; v < VN; ++v) acc[r][v] = fma(av, bv[v], acc[r][v]);
+          for (int v = 0; v < VN; ++v) acc[r][v] = fma(av, bv[v], acc[r][v]);
+        }
+        a += RM;
+        bp += ldbp;
       }
-      a += RM;
-      bp += ldbp;
-    }
 
-    const bool full = (m0 + RM <= M) && (ns == n0) && (n0 + NB <= N);
-    if (full) {
+      const bool full = (m0 + RM <= M) && (ns == n0) && (n0 + NB <= N) && !ctr;
+      if (full) {
+#pragma unroll
+        for (int r = 0; r < RM; ++r) {
+          __global float* c = C + (long)(m0 + r) * ldc + n0;
+#pragma unroll
+          for (int v = 0; v < VN; ++v) {
+            float16 o = alpha * acc[r][v];
+            if (beta != 0.f) o = fma((float16)(beta), vload16(v, c), o);
+            vstore16(o, v, c);
+          }
+        }
+        continue;
+      }
 #pragma unroll
       for (int r = 0; r < RM; ++r) {
-        __global float* c = C + (long)(m0 + r) * ldc + n0;
+        if (m0 + r >= M) break;
 #pragma unroll
         for (int v = 0; v < VN; ++v) {
-          float16 o = alpha * acc[r][v];
-          if (beta != 0.f) o = fma((float16)(beta), vload16(v, c), o);
-          vstore16(o, v, c);
-        }
-      }
-      continue;
-    }
-#pragma unroll
-    for (int r = 0; r < RM; ++r) {
-      if (m0 + r >= M) break;
-      __global float* c = C + (long)(m0 + r) * ldc;
-#pragma unroll
-      for (int v = 0; v < VN; ++v) {
-        float t[16];
-        vstore16(alpha * acc[r][v], 0, t);
-        for (int j = 0; j < 16; ++j) {
-          const int n = ns + v * 16 + j;
-          if (n < n0 || n >= N) continue;
-          c[n] = beta == 0.f ? t[j] : fma(beta, c[n], t[j]);
+          float t[16];
+          vstore16(alpha * acc[r][v], 0, t);
+          for (int j = 0; j < 16; ++j) {
+            const int n = ns + v * 16 + j;
+            if (n < n0 || n >= N) continue;
+            // ctr: this is the transposed problem, C[n][m] holds element (m, n)
+            const long idx = ctr ? (long)n * ldc + (m0 + r) : (long)(m0 + r) * ldc + n;
+            C[idx] = beta == 0.f ? t[j] : fma(beta, C[idx], t[j]);
+          }
         }
       }
     }

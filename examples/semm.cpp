@@ -6,6 +6,7 @@
 
 #include "preprocess/commands.h"
 #include "semm/cli.h"
+#include "semm/distributed.h"
 
 namespace {
 struct Command {
@@ -38,7 +39,16 @@ void usage(FILE* f) {
 }
 }  // namespace
 
+int run(int argc, char** argv);
+
 int main(int argc, char** argv) {
+  semm::Comm::init(&argc, &argv);  // under mpirun; a no-op otherwise
+  int rc = run(argc, argv);
+  semm::Comm::finalize();
+  return rc;
+}
+
+int run(int argc, char** argv) {
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
     usage(stdout);
     return argc < 2 ? 2 : 0;

@@ -12,13 +12,13 @@
 namespace semm {
 
 namespace {
-constexpr int kRO = 8;                          // out channels per work-item (forward / backward data)
-constexpr int kVN = 2;                          // float16 vectors per work-item along the row
-constexpr int kSEG = 16 * kVN;                  // output positions per work-item
-constexpr int kRW = 3;                          // out channels per backward-weight work-item
-constexpr size_t kL2Budget = size_t(1) << 20;   // bytes a core keeps hot across work-items
-constexpr long kMinStepsPerItem = 400;          // backward weight: 16-pixel steps per work-item
-constexpr int kSmallPlane = 256;                // backward weight on planes up to this many pixels: GEMM
+constexpr int kRO = 8;                         // out channels per work-item (forward / backward data)
+constexpr int kVN = 2;                         // float16 vectors per work-item along the row
+constexpr int kSEG = 16 * kVN;                 // output positions per work-item
+constexpr int kRW = 3;                         // out channels per backward-weight work-item
+constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
+constexpr long kMinStepsPerItem = 400;         // backward weight: 16-pixel steps per work-item
+constexpr int kSmallPlane = 256;               // backward weight on planes up to this many pixels: GEMM
 
 const std::string& options() {
   static const std::string o = "-DRO=" + std::to_string(kRO) + " -DVN=" + std::to_string(kVN);
@@ -26,8 +26,8 @@ const std::string& options() {
 }
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 bool is_3x3_s1_p1(const ConvDesc& d) {
-  return d.kh == 3 && d.kw == 3 && d.stride == 1 && d.pad == 1 && d.N > 0 && d.C > 0 && d.O > 0 && d.H > 0 &&
-         d.W > 0 && d.OH == d.H && d.OW == d.W;
+  return d.kh == 3 && d.kw == 3 && d.stride == 1 && d.pad == 1 && d.N > 0 && d.C > 0 && d.O > 0 && d.H > 0 && d.W > 0 &&
+         d.OH == d.H && d.OW == d.W;
 }
 // Plane stride of the zero-bordered copy: (H+2) x (W+2) plus slack for the over-reads of the
 // last segment / pixel vector (see the .cl).
@@ -48,9 +48,10 @@ void conv3x3_same(int N, int INC, int OUTC, int H, int W, cl_mem in, cl_mem w, i
   // Weights that fit in L2 stay there while the input streams (out-channel block fastest);
   // otherwise a block's weights stay while its segments run.
   const int ofirst = size_t(OUTC) * INC * 9 * sizeof(float) <= kL2Budget;
-  std::vector<size_t> g = ofirst ? std::vector<size_t>{size_t(OB), S, size_t(N)}
-                                 : std::vector<size_t>{S, size_t(OB), size_t(N)};
-  launch(kcv, g, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, ofirst, xp->mem(), w, flip, out, long(0));
+  std::vector<size_t> g =
+      ofirst ? std::vector<size_t>{size_t(OB), S, size_t(N)} : std::vector<size_t>{S * N, size_t(OB), 1};
+  launch(kcv, g, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, ofirst, int(S), xp->mem(), w, flip, out,
+         long(0));
 }
 }  // namespace
 
@@ -79,8 +80,8 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
     launch(rt.kernel("conv_direct_cpu", "im2col_t", options()), {size_t(P), size_t(d.N)}, {1, 1}, d.C, d.H, d.W, x,
            colT->mem());
     BufferPtr g2 = rt.alloc(size_t(d.O) * NP * sizeof(float));
-    launch(rt.kernel("conv_direct_cpu", "gather_channels", options()), {size_t(d.O), size_t(d.N)}, {1, 1}, d.O, P,
-           d.N, gy, g2->mem());
+    launch(rt.kernel("conv_direct_cpu", "gather_channels", options()), {size_t(d.O), size_t(d.N)}, {1, 1}, d.O, P, d.N,
+           gy, g2->mem());
     GemmDesc g;
     g.M = d.O, g.N = K9, g.K = NP, g.lda = NP, g.ldb = K9, g.ldc = K9;
     gemm_cpu(g, g2->mem(), colT->mem(), gw);
@@ -109,10 +110,9 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
   const size_t len = size_t(O) * C * 9;
   BufferPtr part;
   if (nchunks > 1) part = rt.alloc(size_t(nchunks) * len * sizeof(float));
-  launch(kbw, {cdiv(size_t(O), kRW), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp,
-         ipc, pch, pchunks, cc, xp->mem(), gyp->mem(), nchunks > 1 ? part->mem() : gw);
-  if (nchunks > 1)
-    launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));
+  launch(kbw, {cdiv(size_t(O), kRW), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
+         pch, pchunks, cc, xp->mem(), gyp->mem(), nchunks > 1 ? part->mem() : gw);
+  if (nchunks > 1) launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));
   return true;
 }
 

@@ -12,7 +12,11 @@
 //   from memory and then stays in its core's L1/L2 while the core walks the L2-resident A group.
 //   Otherwise B is packed by pack_b in N chunks and one work-item runs per (row block, panel),
 //   row block fastest (same reuse, more parallelism for narrow N).
-//   A single row block with B not transposed reads B in place (no reuse to win).
+//   With many panels a fused work-item takes kFusedPanels adjacent panels, so B rows are read
+//   as long contiguous runs. A tall, narrow problem (few panels, M >= 4 N) is solved as
+//   C^T = op(B)^T op(A)^T with a transposed store. A single row block with B not transposed
+//   reads B in place (no reuse to win).
+//   Kernel arguments are sticky on the shared cl_kernel: every launch sets all of them.
 #include <algorithm>
 #include <string>
 
@@ -21,17 +25,18 @@
 namespace semm {
 
 namespace {
-constexpr int kRM = 12;                        // rows of C per work-item
-constexpr int kVN = 2;                         // float16 vectors per row
-constexpr int kNB = 16 * kVN;                  // columns of C per work-item
-constexpr int kPK = 256;                       // k rows per packing work-item, one block (PK)
-constexpr int kPR = 8;                         // k rows per packing work-item, all blocks (PR)
-constexpr int kMaxKC = 4608;                   // a B panel (kMaxKC x NB floats) is 576 KiB
+constexpr int kRM = 12;        // rows of C per work-item
+constexpr int kVN = 2;         // float16 vectors per row
+constexpr int kNB = 16 * kVN;  // columns of C per work-item
+constexpr int kPK = 256;       // k rows per packing work-item, one block (PK)
+constexpr int kPR = 8;         // k rows per packing work-item, all blocks (PR)
+constexpr int kMaxKC = 4608;   // a B panel (kMaxKC x NB floats) is 576 KiB
 constexpr int kMinKC = 512;
-constexpr size_t kL2Budget = size_t(1) << 20;  // bytes of packed A kept hot per core
-constexpr size_t kFusedMinPanels = 16;         // fused packing needs this many (panel, batch) items
+constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept hot per core
+constexpr size_t kFusedMinPanels = 16;              // fused packing needs this many (panel, batch) items
+constexpr int kFusedPanels = 4;                     // panels per fused work-item when there are many
 constexpr size_t kFusedBpBudget = size_t(8) << 20;  // bytes of B panels per fused launch
-constexpr size_t kBpBudget = size_t(1) << 20;  // bytes of packed B per N chunk (separate packing)
+constexpr size_t kBpBudget = size_t(1) << 20;       // bytes of packed B per N chunk (separate packing)
 
 const std::string& options() {
   static const std::string o = "-DRM=" + std::to_string(kRM) + " -DVN=" + std::to_string(kVN);
@@ -40,8 +45,9 @@ const std::string& options() {
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
 
-void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
-  if (d.M <= 0 || d.N <= 0 || d.batch <= 0) return;
+namespace {
+// ctr: the problem is the transpose of the caller's (C stored transposed).
+void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   auto& rt = Runtime::get();
   cl_kernel kpa = rt.kernel("gemm_cpu", "pack_a", options());
   cl_kernel kpb = rt.kernel("gemm_cpu", "pack_b", options());
@@ -57,6 +63,18 @@ void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
   // Fused: each work-item packs its own B panel and runs all row blocks of a group against it
   // (the panel stays in its core's cache); needs enough panels to keep the cores busy.
   const bool fused = !direct_b && nblocks_all * size_t(d.batch) >= kFusedMinPanels;
+  // Narrow N, tall M (e.g. 512 x 64 x 4608): solve C^T = op(B)^T op(A)^T instead, so the big
+  // operand streams through the fused panels once instead of being packed and re-read.
+  if (!ctr && !fused && !direct_b && cdiv(size_t(M), kNB) * size_t(d.batch) >= kFusedMinPanels && 4 * N <= M) {
+    GemmDesc t = d;
+    t.ta = !d.tb, t.tb = !d.ta, t.M = d.N, t.N = d.M, t.lda = d.ldb, t.ldb = d.lda;
+    t.offA = d.offB, t.offB = d.offA, t.strideA = d.strideB, t.strideB = d.strideA;
+    gemm_cpu_impl(t, B, A, C, 1);
+    return;
+  }
+  // Fused with many panels: a work-item packs kFusedPanels adjacent panels, so each row of B is
+  // read as kFusedPanels*NB contiguous floats.
+  const int pcount = fused && nblocks_all * size_t(d.batch) >= 4 * kFusedMinPanels * kFusedPanels ? kFusedPanels : 1;
 
   // K chunking: equal chunks of at most kc_max.
   const size_t a_row_bytes = size_t(mblocks) * kRM * sizeof(float);
@@ -64,8 +82,8 @@ void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
   // Row-block groups whose packed A fits the budget, of even size.
-  const int group_max = std::max(1, int(std::min<size_t>(size_t(mblocks),
-                                                         kL2Budget / (size_t(kRM) * std::max(kc_even, 1) * 4))));
+  const int group_max =
+      std::max(1, int(std::min<size_t>(size_t(mblocks), kL2Budget / (size_t(kRM) * std::max(kc_even, 1) * 4))));
   const int ngroups = int(cdiv(size_t(mblocks), size_t(group_max)));
   const int group = int(cdiv(size_t(mblocks), size_t(ngroups)));
 
@@ -83,9 +101,9 @@ void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
              int(d.ta), M, kc, mblocks, A, offA, d.lda, d.strideA, ap->mem());
 
     if (direct_b) {
-      launch(kmm, {1, nblocks_all, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta, ap->mem(), strideAp, B,
-             offB, long(1), d.ldb, d.strideB, 1, 0, C, d.offC, d.ldc, d.strideC, 0, 1, 0, int(d.tb), B, offB, d.ldb,
-             d.strideB);
+      launch(kmm, {1, nblocks_all, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta, ap->mem(), strideAp, B, offB,
+             long(1), d.ldb, d.strideB, 1, 0, C, d.offC, d.ldc, d.strideC, 0, 1, 0, int(d.tb), B, offB, d.ldb,
+             d.strideB, 1, int(nblocks_all), ctr);
     } else {
       // B panels in N chunks: a packed chunk (all batches) within the budget.
       const long panelB = long(kc) * kNB;
@@ -100,20 +118,27 @@ void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
         const long strideBp = (!fused && d.strideB == 0) ? 0 : long(nbc) * panelB;
         BufferPtr bp = rt.alloc(std::max<size_t>(1, bbatch * nbc * size_t(panelB)) * sizeof(float));
         if (!fused && kc > 0)
-          launch(kpb, {d.tb ? nbc : 1, cdiv(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N,
-                 kc, nbase, int(nbc), B, offB, d.ldb, d.strideB, bp->mem());
+          launch(kpb, {d.tb ? nbc : 1, cdiv(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N, kc,
+                 nbase, int(nbc), B, offB, d.ldb, d.strideB, bp->mem());
         for (int mb0 = 0; mb0 < mblocks; mb0 += group) {
           const int gsize = std::min(group, mblocks - mb0);
           // fused: one work-item per panel runs the whole group; else one per (row block, panel)
-          launch(kmm, {fused ? 1 : size_t(gsize), nbc, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta,
-                 ap->mem(), strideAp, bp->mem(), long(0), panelB, kNB, strideBp, 0, nbase, C, d.offC, d.ldc,
-                 d.strideC, mb0, fused ? gsize : 1, int(fused && mb0 == 0 && kc > 0), int(d.tb), B, offB, d.ldb,
-                 d.strideB);
+          launch(kmm, {fused ? 1 : size_t(gsize), cdiv(nbc, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc,
+                 d.alpha, beta, ap->mem(), strideAp, bp->mem(), long(0), panelB, kNB, strideBp, 0, nbase, C, d.offC,
+                 d.ldc, d.strideC, mb0, fused ? gsize : 1, int(fused && mb0 == 0 && kc > 0), int(d.tb), B, offB, d.ldb,
+                 d.strideB, pcount, int(nbc), ctr);
         }
       }
     }
     if (K == 0) break;
   }
+}
+
+}  // namespace
+
+void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
+  if (d.M <= 0 || d.N <= 0 || d.batch <= 0) return;
+  gemm_cpu_impl(d, A, B, C, 0);
 }
 
 }  // namespace semm

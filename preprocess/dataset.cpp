@@ -120,6 +120,12 @@ FaceScapeDataset::FaceScapeDataset(DatasetOptions opt) : opt_(std::move(opt)) {
       samples_.push_back({id, e, dpmap_path(id, e), line_path(id, e)});
     }
   }
+  if (opt_.shard_count > 1) {  // data-parallel ranks take disjoint shards (every shard_count-th sample)
+    std::vector<Sample> mine;
+    for (size_t i = 0; i < samples_.size(); ++i)
+      if (int(i % size_t(opt_.shard_count)) == opt_.shard_index) mine.push_back(samples_[i]);
+    samples_.swap(mine);
+  }
   if (samples_.empty())
     throw std::runtime_error(opt_.root + ": no samples in the selected split" +
                              (opt_.clean_list.empty() ? "" : " and clean list " + opt_.clean_list));

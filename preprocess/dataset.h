@@ -35,6 +35,7 @@ struct DatasetOptions {
   uint64_t seed = 0;
   int prefetch = 2;            // batches queued ahead by the background thread (0 = none)
   size_t cache_limit_mb = 2048;  // decoded-item cache; items beyond it are re-read
+  int shard_index = 0, shard_count = 1;  // keep samples i with i % shard_count == shard_index
 };
 
 struct Sample {

@@ -5,7 +5,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "preprocess/dataset.h"
 #include "preprocess/synthetic.h"
@@ -35,8 +37,26 @@ const char* kTrainHelp =
     "  --resume              continue RUN_DIR/latest.safetensors exactly\n"
     "  --freeze-tage         never step T_age (reproduces the original trainer)\n"
     "  --no-progress         no progress bar\n"
-    "  --device SPEC         OpenCL device (<platform>:<device>, gpu, cpu or a name substring)\n"
+    "  --device SPEC         OpenCL device (<platform>:<device>, gpu, cpu or a name substring);\n"
+    "                        a comma list gives one per rank (indexed by the node-local rank)\n"
+    "  --minutes M           stop with a checkpoint after M minutes\n"
+    "data parallelism (mpirun -np R semm train ...: one rank per device, rank 0 writes):\n"
+    "  --pairs-per-rank LIST pairs of each rank's chunk, e.g. 4,1,1 (default --batch each)\n"
+    "  --balance auto        size the chunks to each rank's measured speed (first iterations)\n"
+    "  --chunks LIST         one process computing the same chunks in turn (equals an R-rank run)\n"
+    "  --check-consistency   compare a hash of all parameters across ranks at every checkpoint\n"
     "Writes RUN_DIR/latest.safetensors, losses.csv, loss_curve.png, samples/iter_*.png, config.txt.\n";
+
+std::vector<int> int_list(const std::string& s) {
+  std::vector<int> v;
+  std::stringstream ss(s);
+  for (std::string t; std::getline(ss, t, ',');) {
+    int x = std::stoi(t);
+    if (x < 1) throw std::invalid_argument("pair counts must be >= 1, got '" + s + "'");
+    v.push_back(x);
+  }
+  return v;
+}
 
 std::string arg_value(int& i, int argc, char** argv) {
   if (i + 1 >= argc) throw std::invalid_argument(std::string("missing value after ") + argv[i]);
@@ -66,7 +86,14 @@ int cmd_train(int argc, char** argv) {
     else if (a == "--freeze-tage") o.freeze_tage = true;
     else if (a == "--no-progress") o.progress = false;
     else if (a == "--device") o.device = arg_value(i, argc, argv);
-    else if (a == "--stop-after") o.stop_after = std::stol(arg_value(i, argc, argv));  // testing: simulate an interruption
+    else if (a == "--minutes") o.max_minutes = std::stod(arg_value(i, argc, argv));
+    else if (a == "--pairs-per-rank") o.pairs_per_rank = int_list(arg_value(i, argc, argv));
+    else if (a == "--chunks") o.chunks = int_list(arg_value(i, argc, argv));
+    else if (a == "--check-consistency") o.check_consistency = true;
+    else if (a == "--balance") {
+      if (arg_value(i, argc, argv) != "auto") throw std::invalid_argument("--balance takes 'auto'");
+      o.balance_auto = true;
+    } else if (a == "--stop-after") o.stop_after = std::stol(arg_value(i, argc, argv));  // testing: simulate an interruption
     else {
       std::fprintf(stderr, "semm train: unknown option '%s' (see semm train --help)\n", a.c_str());
       return 2;

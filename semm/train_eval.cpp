@@ -38,7 +38,10 @@ static cv::Mat channel(const std::vector<float>& y, int b, int c) {
   return m;
 }
 
-EvalResult evaluate(const Model& m, const std::vector<HeldOutSample>& samples) {
+EvalResult evaluate(const Model& trained, const std::vector<HeldOutSample>& samples) {
+  // same weights, own fixed noise: evaluation must not draw from the training noise streams
+  Model m = trained;
+  m.set_fixed_noise(20221023);
   NoGrad ng;
   EvalResult r;
   prep::LineMatchCounts counts;

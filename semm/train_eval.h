@@ -23,6 +23,7 @@ struct EvalResult {
 
 // n_ids synthetic identities the training set does not contain (seed differs), all 20 expressions.
 std::vector<HeldOutSample> synthetic_heldout(int n_ids, uint64_t seed);
+// Both use the weights with fixed noise maps of their own (the training noise streams are untouched).
 EvalResult evaluate(const Model& m, const std::vector<HeldOutSample>& samples);
 // (1, 2, 256, 256) network input of a displacement map and its line map (§9.4, §9.5).
 Tensor network_input(const cv::Mat& x, const cv::Mat& lines);

@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <sstream>
 
 #include "preprocess/dataset.h"
@@ -14,6 +15,7 @@
 #include "preprocess/synthetic.h"
 #include "semm/train_eval.h"
 #include "semm/train_log.h"
+#include "semm/distributed.h"
 #include "semm/trainer.h"
 
 namespace semm {
@@ -46,64 +48,137 @@ std::string describe_options(const TrainRunOptions& o, const SemmConfig& c, cons
 }  // namespace
 
 int run_training(const TrainRunOptions& o) {
+  Comm& comm = Comm::world();
+  const bool root = comm.rank() == 0;
   try {
-    if (!o.device.empty()) Runtime::init(o.device);
-    fs::create_directories(o.out);
+    // one device per rank: --device may list them, indexed by the node-local rank
+    std::string device = o.device;
+    if (device.find(',') != std::string::npos) {
+      std::vector<std::string> devs;
+      std::stringstream ss(device);
+      for (std::string d; std::getline(ss, d, ',');) devs.push_back(d);
+      device = devs[size_t(comm.local_rank()) % devs.size()];
+    }
+    if (!device.empty()) Runtime::init(device);
+    // chunk layout: one chunk per rank under mpirun, or --chunks in one process
+    std::vector<int> chunk_pairs, local;
+    if (comm.distributed()) {
+      chunk_pairs = o.pairs_per_rank.empty() ? std::vector<int>(size_t(comm.size()), o.pairs) : o.pairs_per_rank;
+      if (int(chunk_pairs.size()) != comm.size())
+        throw std::invalid_argument("--pairs-per-rank lists " + std::to_string(chunk_pairs.size()) + " ranks, the job has " +
+                                    std::to_string(comm.size()));
+      local = {comm.rank()};
+    } else if (!o.chunks.empty()) {
+      chunk_pairs = o.chunks;
+      for (size_t c = 0; c < chunk_pairs.size(); ++c) local.push_back(int(c));
+    } else {
+      chunk_pairs = {o.pairs};
+      local = {0};
+    }
+    const int n_chunks = int(chunk_pairs.size());
+    int total_pairs = 0;
+    for (int p : chunk_pairs) total_pairs += p;
+    if (root) fs::create_directories(o.out);
     std::string data = o.data;
     if (o.synthetic_ids > 0) {
       data = (fs::path(o.out) / "synthetic").string();
-      if (!fs::exists(fs::path(data) / "info_list.txt")) {
+      if (root && !fs::exists(fs::path(data) / "info_list.txt")) {
         std::fprintf(stderr, "semm train: writing %d synthetic identities to %s\n", o.synthetic_ids, data.c_str());
         prep::write_synthetic_dataset(data, o.synthetic_ids, o.seed);
       }
+      comm.barrier();
     }
     SemmConfig cfg = SemmConfig::by_name(o.config);
     Model model(cfg, o.seed);
+    std::vector<Tensor> all_params;
+    for (auto& sp : param_specs(cfg)) all_params.push_back(model.params().at(sp.name));
+    comm.broadcast_tensors(all_params);  // rank 0's initial weights everywhere
     TrainerOptions topt;
     topt.freeze_tage = o.freeze_tage;
     topt.seed = o.seed;
+    if (n_chunks > 1) topt.chunk_pairs = chunk_pairs, topt.local_chunks = local;
+    topt.comm = comm.distributed() ? &comm : nullptr;
     Trainer tr(model, topt);
-    prep::DatasetOptions dopt;
-    dopt.root = data;
-    dopt.clean_list = o.clean_list;
-    dopt.info_list = o.info_list;
-    dopt.pairs_per_batch = o.pairs;
-    dopt.seed = o.seed;
-    prep::FaceScapeDataset ds(dopt);
+    std::vector<std::unique_ptr<prep::FaceScapeDataset>> ds;
+    for (int c : local) {
+      prep::DatasetOptions dopt;
+      dopt.root = data;
+      dopt.clean_list = o.clean_list;
+      dopt.info_list = o.info_list;
+      dopt.pairs_per_batch = chunk_pairs[size_t(c)];
+      dopt.seed = n_chunks > 1 ? o.seed + 1000003ull * uint64_t(c + 1) : o.seed;
+      dopt.shard_index = c, dopt.shard_count = n_chunks;  // disjoint shards
+      ds.push_back(std::make_unique<prep::FaceScapeDataset>(dopt));
+    }
     const std::string latest = (fs::path(o.out) / "latest.safetensors").string();
+    std::string layout;
+    for (int p : chunk_pairs) layout += (layout.empty() ? "" : ",") + std::to_string(p);
     if (o.resume) {
       if (!fs::exists(latest)) throw std::runtime_error(latest + ": nothing to resume (no checkpoint)");
       auto meta = tr.load(latest);
-      if (meta["pairs_per_step"] != std::to_string(o.pairs) || meta["seed"] != std::to_string(o.seed))
-        throw std::runtime_error(latest + ": resume with the run's own --batch and --seed (" + meta["pairs_per_step"] +
-                                 ", " + meta["seed"] + ")");
-      ds.set_rng_state(meta.at("data_state"));
-      std::fprintf(stderr, "semm train: resumed %s at iteration %ld\n", latest.c_str(), tr.calls() / 2);
+      if (meta["seed"] != std::to_string(o.seed))
+        throw std::runtime_error(latest + ": resume with the run's own --seed (" + meta["seed"] + ")");
+      bool same_layout = meta["chunk_pairs"] == layout;
+      for (size_t k = 0; k < local.size(); ++k) {
+        auto it = meta.find("data_state." + std::to_string(local[k]));
+        if (same_layout && it != meta.end()) ds[k]->set_rng_state(it->second);
+      }
+      if (!same_layout && root)
+        std::fprintf(stderr, "semm train: the checkpoint was written with chunks %s, this run uses %s: weights, optimiser "
+                             "and RNG resume exactly, the data samplers start afresh\n", meta["chunk_pairs"].c_str(), layout.c_str());
+      if (root) std::fprintf(stderr, "semm train: resumed %s at iteration %ld\n", latest.c_str(), tr.calls() / 2);
     } else if (fs::exists(latest)) {
       throw std::runtime_error(latest + " exists: pass --resume to continue it, or choose another --out");
     }
-    write_file_atomic((fs::path(o.out) / "config.txt").string(), describe_options(o, cfg, data));
-    fs::create_directories(fs::path(o.out) / "samples");
-    LossLog log((fs::path(o.out) / "losses.csv").string(), tr.calls());
+    comm.barrier();
+    std::unique_ptr<LossLog> log;
     std::vector<HeldOutSample> heldout;
-    if (o.synthetic_ids > 0 && o.heldout_ids > 0) {
-      heldout = synthetic_heldout(o.heldout_ids, o.seed + 1000003);
-      EvalResult e = evaluate(model, heldout);
-      std::fprintf(stderr, "held-out synthetic (%d maps) before: reconstruction L1 (displacement) %.5f, line F1@1px %.3f\n",
-                   e.n, e.l1_disp, e.f1_1px);
+    if (root) {
+      write_file_atomic((fs::path(o.out) / "config.txt").string(),
+                        describe_options(o, cfg, data) + "chunk_pairs " + layout + "\nranks " + std::to_string(comm.size()) + "\n");
+      fs::create_directories(fs::path(o.out) / "samples");
+      log = std::make_unique<LossLog>((fs::path(o.out) / "losses.csv").string(), tr.calls());
+      if (o.synthetic_ids > 0 && o.heldout_ids > 0) {
+        heldout = synthetic_heldout(o.heldout_ids, o.seed + 1000003);
+        EvalResult e = evaluate(model, heldout);
+        std::fprintf(stderr, "held-out synthetic (%d maps) before: reconstruction L1 (displacement) %.5f, line F1@1px %.3f\n",
+                     e.n, e.l1_disp, e.f1_1px);
+      }
     }
     auto checkpoint = [&](long iter) {
-      tr.save(latest, {{"data_state", ds.rng_state()}, {"iteration", std::to_string(iter)},
-                       {"pairs_per_step", std::to_string(o.pairs)}, {"seed", std::to_string(o.seed)}});
-      log.plot((fs::path(o.out) / "loss_curve.png").string());
+      std::string states;
+      for (size_t k = 0; k < local.size(); ++k) states += std::to_string(local[k]) + "\n" + ds[k]->rng_state() + "\n\x1e";
+      auto all = comm.gather_strings(states);
+      if (o.check_consistency) {
+        auto h = comm.allgather(double(parameter_hash(all_params) >> 11));
+        for (double v : h)
+          if (v != h[0]) throw std::runtime_error("rank parameters differ (consistency check failed) at iteration " + std::to_string(iter));
+        if (root) std::fprintf(stderr, "\nsemm train: consistency check: %d rank(s) hold identical parameters\n", comm.size());
+      }
+      if (!root) return;
+      std::map<std::string, std::string> meta = {{"iteration", std::to_string(iter)}, {"chunk_pairs", layout},
+                                                 {"pairs_per_step", std::to_string(total_pairs)}, {"seed", std::to_string(o.seed)}};
+      for (auto& s : all) {
+        std::stringstream ss(s);
+        for (std::string rec; std::getline(ss, rec, '\x1e');) {
+          auto nl = rec.find('\n');
+          if (nl == std::string::npos) continue;
+          std::string c = rec.substr(0, nl), st = rec.substr(nl + 1);
+          if (!st.empty() && st.back() == '\n') st.pop_back();
+          meta["data_state." + c] = st;
+        }
+      }
+      tr.save(latest, meta);
+      log->plot((fs::path(o.out) / "loss_curve.png").string());
     };
     auto sheet = [&](long iter) {
+      if (!root) return;
       HeldOutSample s;
       if (!heldout.empty()) s = heldout[1];
       else {
-        auto x = ds.item(ds.samples()[0].id, ds.samples()[0].exp);  // [x_s, x_d]
+        auto x = ds[0]->item(ds[0]->samples()[0].id, ds[0]->samples()[0].exp);  // [x_s, x_d]
         s.x = cv::Mat(256, 256, CV_32F, x.data() + 65536).clone();
-        s.lines = prep::read_line_map(ds.samples()[0].line_path);
+        s.lines = prep::read_line_map(ds[0]->samples()[0].line_path);
       }
       char name[64];
       std::snprintf(name, sizeof name, "iter_%07ld.png", iter);
@@ -114,32 +189,45 @@ int run_training(const TrainRunOptions& o) {
     auto old_term = std::signal(SIGTERM, on_signal);
     long iter = tr.calls() / 2, started = iter;
     const long sample_every = o.sample_every > 0 ? o.sample_every : o.checkpoint_every;
-    ProgressBar bar(o.iters, iter, o.progress);
+    ProgressBar bar(o.iters, iter, o.progress && root);
     auto t0 = std::chrono::steady_clock::now();
     int rc = 0;
     std::map<std::string, float> shown;
+    double step_seconds = 0;
     while (iter < o.iters) {
       double minutes = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 60;
-      bool timed_out = o.max_minutes > 0 && minutes >= o.max_minutes;
-      if (g_signal || (o.stop_after >= 0 && iter - started >= o.stop_after) || timed_out) {
+      // every rank must agree to stop at the same iteration
+      double stop = (g_signal || (o.stop_after >= 0 && iter - started >= o.stop_after)) ? 1 : 0;
+      double timed = o.max_minutes > 0 && minutes >= o.max_minutes ? 1 : 0;
+      if (comm.distributed()) {
+        auto s1 = comm.allgather(stop), s2 = comm.allgather(timed);
+        for (double v : s1) stop = std::max(stop, v);
+        for (double v : s2) timed = std::max(timed, v);
+      }
+      if (stop > 0 || timed > 0) {
         bar.finish();
         checkpoint(iter);
-        if (timed_out) {
-          std::fprintf(stderr, "semm train: time budget reached at iteration %ld; checkpoint %s\n", iter, latest.c_str());
+        if (timed > 0 && stop == 0) {
+          if (root) std::fprintf(stderr, "semm train: time budget reached at iteration %ld; checkpoint %s\n", iter, latest.c_str());
           break;
         }
-        std::fprintf(stderr, "semm train: interrupted at iteration %ld; checkpoint written to %s (resume with --resume)\n",
-                     iter, latest.c_str());
+        if (root)
+          std::fprintf(stderr, "semm train: interrupted at iteration %ld; checkpoint written to %s (resume with --resume)\n",
+                       iter, latest.c_str());
         rc = 130;
         break;
       }
+      auto ts = std::chrono::steady_clock::now();
       for (int k = 0; k < 2; ++k) {  // one D step, then one G step, each on its own minibatch
         long call = tr.calls();
-        StepReport r = tr.step(upload(ds.next_batch()));
-        log.add(call, iter, r.generator, r.losses);
+        std::vector<TrainBatch> chunks;
+        for (auto& d : ds) chunks.push_back(upload(d->next_batch()));
+        StepReport r = tr.step(chunks);
+        if (root) log->add(call, iter, r.generator, r.losses);
         if (r.generator) shown = {{"G", r.losses["total"]}, {"L1d", r.losses["G_L1_dpmap"]}, {"FM", r.losses["G_FM"]}};
         else shown["D"] = r.losses["total"];
       }
+      step_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
       ++iter;
       bar.update(iter, shown);
       if (iter % o.checkpoint_every == 0 || iter == o.iters) checkpoint(iter);
@@ -148,13 +236,19 @@ int run_training(const TrainRunOptions& o) {
     bar.finish();
     std::signal(SIGINT, old_int);
     std::signal(SIGTERM, old_term);
-    if (rc == 0) {
+    long done = iter - started;
+    if (comm.distributed() && done > 0 && root)
+      std::fprintf(stderr, "semm train: %d ranks, %.3f it/s, allreduce %.1f %% of the step time, %.2f MB reduced per iteration\n",
+                   comm.size(), double(done) / step_seconds, 100.0 * comm.allreduce_seconds / step_seconds,
+                   double(comm.bytes_reduced) / double(done) / 1e6);
+    if (rc == 0 && root) {
       if (!heldout.empty()) {
         EvalResult e = evaluate(model, heldout);
         std::fprintf(stderr, "held-out synthetic (%d maps) after %ld iterations: reconstruction L1 (displacement) %.5f, line F1@1px %.3f\n",
                      e.n, iter, e.l1_disp, e.f1_1px);
       }
-      std::fprintf(stderr, "semm train: done, %ld iterations; %s\n", iter, latest.c_str());
+      std::fprintf(stderr, "semm train: done, %ld iterations (%.2f s per iteration); %s\n", iter,
+                   done > 0 ? step_seconds / double(done) : 0.0, latest.c_str());
     }
     return rc;
   } catch (const NonFiniteError& e) {

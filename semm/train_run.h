@@ -2,6 +2,7 @@
 #pragma once
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace semm {
 
@@ -17,6 +18,11 @@ struct TrainRunOptions {
   long stop_after = -1;  // stop (as on SIGINT) after this many iterations of this invocation
   double max_minutes = 0;  // stop (with a checkpoint) after this much time; 0 = no limit
   int heldout_ids = 2;     // synthetic runs: identities (other seed) for the before/after evaluation
+  // data parallelism (spec: one chunk of pairs per rank; see Trainer)
+  std::vector<int> chunks;          // single process: pairs of each chunk, computed in turn
+  std::vector<int> pairs_per_rank;  // under mpirun: pairs of each rank (default: --batch each)
+  bool balance_auto = false;        // under mpirun: size the ranks' pairs to their measured speed
+  bool check_consistency = false;   // compare a hash of all parameters across ranks at checkpoints
 };
 
 // Returns the process exit code: 0 done, 130 interrupted (checkpoint written), 3 non-finite

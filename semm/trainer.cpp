@@ -4,6 +4,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "semm/distributed.h"
+
 namespace semm {
 
 using namespace ops;
@@ -24,21 +26,13 @@ Trainer::Trainer(Model& model, const TrainerOptions& opt) : m_(model), opt_(opt)
   opt_g_.add_group(g_params_, opt_.lr, 0.f, 0.99f, 1e-8f);
   double c = double(opt_.r1_every) / double(opt_.r1_every + 1);
   opt_d_.add_group(d_params_, float(opt_.lr * c), 0.f, float(std::pow(0.99, c)), 1e-8f);
-  m_.use_random_noise(&rng_);
-}
-
-// Sets the gradients, checks them (one read-back with the losses), and steps.
-float Trainer::apply(Adam& opt, const std::vector<Tensor>& params, const std::vector<Tensor>& grads) {
-  Tensor sq;
-  for (size_t i = 0; i < params.size(); ++i) {
-    params[i].set_grad(grads[i].detach());
-    Tensor s = sum_all(square(grads[i].detach()));
-    sq = sq.defined() ? add(sq, s) : s;
-  }
-  float g2 = sq.item();
-  if (!std::isfinite(g2)) throw NonFiniteError("non-finite gradient (squared norm " + std::to_string(g2) + ")");
-  opt.step();
-  return g2;
+  chunk_pairs_ = opt_.chunk_pairs;
+  local_ = opt_.local_chunks;
+  if (local_.empty())
+    for (size_t i = 0; i < std::max<size_t>(chunk_pairs_.size(), 1); ++i) local_.push_back(int(i));
+  for (int p : chunk_pairs_) total_pairs_ += p;
+  for (size_t i = 0; i < std::max<size_t>(chunk_pairs_.size(), 1); ++i)
+    noise_rng_.emplace_back(opt_.seed * 2 + 2 + 0x9E3779B97F4A7C15ull * (i + 1));
 }
 
 static void check_finite(const std::map<std::string, float>& v, long call) {
@@ -47,40 +41,89 @@ static void check_finite(const std::map<std::string, float>& v, long call) {
       throw NonFiniteError("non-finite loss " + k + " = " + std::to_string(x) + " at call " + std::to_string(call));
 }
 
-StepReport Trainer::d_step(const TrainBatch& b) {
-  StepReport r;
-  auto ages = rng_.uniform_host(size_t(b.batch()));
-  LossTerms lt = discriminator_losses(m_, b, ages);
-  r.losses = lt.values();
-  check_finite(r.losses, calls_);
-  r.grad_sq = apply(opt_d_, d_params_, grad({lt.total}, d_params_));
-  ++d_steps_;
-  if (d_steps_ % opt_.r1_every == 0) {  // lazy R1 after the normal D update (§8.5)
-    Tensor r1 = r1_penalty(m_, b);
-    Tensor loss = scale(mean_all(r1), opt_.r1_weight);
-    auto v = concat({mean_all(r1.detach()), loss.detach()}, 0).to_host();
-    r.losses["D_R1"] = v[0];
-    r.losses["r1_total"] = v[1];
-    check_finite(r.losses, calls_);
-    r.grad_sq += apply(opt_d_, d_params_, grad({loss}, d_params_));
-    r.r1 = true;
+void Trainer::run_chunks(const std::vector<TrainBatch>& chunks, Adam& opt, const std::vector<Tensor>& params,
+                         bool draw_ages, const ChunkLoss& loss, StepReport& r) {
+  if (chunks.size() != local_.size())
+    throw std::invalid_argument("trainer: " + std::to_string(chunks.size()) + " chunks for " + std::to_string(local_.size()) +
+                                " local chunks");
+  // global target ages, identical on every rank; each chunk takes its rows
+  int global_rows = chunk_pairs_.empty() ? chunks[0].batch() : 2 * total_pairs_;
+  std::vector<float> ages = draw_ages ? rng_.uniform_host(size_t(global_rows)) : std::vector<float>();
+  std::vector<Tensor> acc(params.size());
+  std::map<std::string, float> values;
+  for (size_t k = 0; k < chunks.size(); ++k) {
+    int c = local_[k];
+    int row0 = 0;
+    for (int j = 0; j < c; ++j) row0 += 2 * chunk_pairs_[size_t(j)];
+    float w = chunk_pairs_.empty() ? 1.f : float(chunk_pairs_[size_t(c)]) / float(total_pairs_);
+    if (!chunk_pairs_.empty() && chunks[k].batch() != 2 * chunk_pairs_[size_t(c)])
+      throw std::invalid_argument("trainer: chunk " + std::to_string(c) + " has " + std::to_string(chunks[k].batch()) +
+                                  " maps, expected " + std::to_string(2 * chunk_pairs_[size_t(c)]));
+    std::vector<float> a;
+    if (draw_ages) a.assign(ages.begin() + row0, ages.begin() + row0 + chunks[k].batch());
+    m_.use_random_noise(&noise_rng_[size_t(c)]);
+    std::map<std::string, float> v;
+    Tensor total = loss(chunks[k], a, v);
+    for (auto& [n, x] : v) values[n] += w * x;
+    auto g = grad({total}, params);
+    for (size_t i = 0; i < params.size(); ++i) {
+      Tensor gi = w == 1.f ? g[i].detach() : scale(g[i].detach(), w);
+      acc[i] = acc[i].defined() ? add(acc[i], gi) : gi;
+    }
   }
-  return r;
-}
-
-StepReport Trainer::g_step(const TrainBatch& b) {
-  StepReport r;
-  r.generator = true;
-  auto ages = rng_.uniform_host(size_t(b.batch()));
-  LossTerms lt = generator_losses(m_, b, ages);
-  r.losses = lt.values();
+  if (opt_.comm) {
+    // for chunks not computed here the other ranks contribute; losses are summed the same way
+    opt_.comm->allreduce_tensors(acc);
+    std::vector<float> v;
+    for (auto& [n, x] : values) v.push_back(x);
+    opt_.comm->allreduce_sum(v);
+    size_t i = 0;
+    for (auto& [n, x] : values) x = v[i++];
+  }
+  for (auto& [n, x] : values) r.losses[n] = x;
   check_finite(r.losses, calls_);
-  r.grad_sq = apply(opt_g_, g_params_, grad({lt.total}, g_params_));
-  return r;
+  Tensor sq;
+  for (size_t i = 0; i < params.size(); ++i) {
+    params[i].set_grad(acc[i]);
+    Tensor s = sum_all(square(acc[i]));
+    sq = sq.defined() ? add(sq, s) : s;
+  }
+  float g2 = sq.item();
+  if (!std::isfinite(g2)) throw NonFiniteError("non-finite gradient (squared norm " + std::to_string(g2) + ")");
+  r.grad_sq += g2;
+  opt.step();
 }
 
-StepReport Trainer::step(const TrainBatch& b) {
-  StepReport r = calls_ % 2 == 0 ? d_step(b) : g_step(b);
+StepReport Trainer::step(const std::vector<TrainBatch>& chunks) {
+  StepReport r;
+  if (calls_ % 2 == 0) {
+    run_chunks(chunks, opt_d_, d_params_, true, [&](const TrainBatch& b, const std::vector<float>& a, auto& v) {
+      LossTerms lt = discriminator_losses(m_, b, a);
+      v = lt.values();
+      return lt.total;
+    }, r);
+    ++d_steps_;
+    if (d_steps_ % opt_.r1_every == 0) {  // lazy R1 after the normal D update (§8.5)
+      StepReport r1;
+      run_chunks(chunks, opt_d_, d_params_, false, [&](const TrainBatch& b, const std::vector<float>&, auto& v) {
+        Tensor p = r1_penalty(m_, b);
+        Tensor loss = scale(mean_all(p), opt_.r1_weight);
+        auto h = concat({mean_all(p.detach()), loss.detach()}, 0).to_host();
+        v["D_R1"] = h[0], v["r1_total"] = h[1];
+        return loss;
+      }, r1);
+      for (auto& [k, x] : r1.losses) r.losses[k] = x;
+      r.grad_sq += r1.grad_sq;
+      r.r1 = true;
+    }
+  } else {
+    r.generator = true;
+    run_chunks(chunks, opt_g_, g_params_, true, [&](const TrainBatch& b, const std::vector<float>& a, auto& v) {
+      LossTerms lt = generator_losses(m_, b, a);
+      v = lt.values();
+      return lt.total;
+    }, r);
+  }
   ++calls_;
   return r;
 }
@@ -92,6 +135,7 @@ void Trainer::save(const std::string& path, const std::map<std::string, std::str
   extra.metadata["d_steps"] = std::to_string(d_steps_);
   extra.metadata["rng_seed"] = std::to_string(rng_.seed());
   extra.metadata["rng_offset"] = std::to_string(rng_.offset());
+  extra.metadata["noise_offset"] = std::to_string(noise_rng_[size_t(local_[0])].offset());  // equal for every chunk
   extra.metadata["freeze_tage"] = opt_.freeze_tage ? "1" : "0";
   for (auto* o : {&opt_g_, &opt_d_}) {
     const char* tag = o == &opt_g_ ? "adam_g" : "adam_d";
@@ -122,6 +166,7 @@ std::map<std::string, std::string> Trainer::load(const std::string& path) {
   calls_ = std::stol(need("calls"));
   d_steps_ = std::stol(need("d_steps"));
   rng_.set_state(std::stoull(need("rng_seed")), std::stoull(need("rng_offset")));
+  for (auto& n : noise_rng_) n.set_state(n.seed(), std::stoull(need("noise_offset")));
   for (auto* o : {&opt_g_, &opt_d_}) {
     const char* tag = o == &opt_g_ ? "adam_g" : "adam_d";
     AdamGroup& g = o->groups()[0];

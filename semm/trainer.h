@@ -11,12 +11,21 @@
 
 namespace semm {
 
+class Comm;
+
 struct TrainerOptions {
   bool freeze_tage = false;  // true reproduces the original trainer (T_age never stepped)
   float lr = 0.002f;
   int r1_every = 16;
   float r1_weight = 16.f;  // the lazy-R1 scale (= r1_every in the original)
   uint64_t seed = 0;
+  // Data parallelism: the global batch is split into chunks of whole pairs (one per rank, as the
+  // original's DataParallel split it per GPU); every chunk's losses follow the per-chunk
+  // semantics and its gradient is weighted by its share of the pairs. A process computes
+  // local_chunks (default: all of them) and, with a Comm, sums the weighted gradients over ranks.
+  std::vector<int> chunk_pairs;   // empty: one chunk, the whole batch
+  std::vector<int> local_chunks;  // empty: every chunk
+  Comm* comm = nullptr;
 };
 
 struct StepReport {
@@ -31,7 +40,11 @@ class Trainer {
   Trainer(Model& model, const TrainerOptions& opt);
 
   // One call of the original loop: even calls are D steps (+ R1 on every 16th), odd calls G steps.
-  StepReport step(const TrainBatch& batch);
+  // `chunks` are this process's local chunks, in the order of local_chunks.
+  StepReport step(const std::vector<TrainBatch>& chunks);
+  StepReport step(const TrainBatch& batch) { return step(std::vector<TrainBatch>{batch}); }
+  const std::vector<int>& local_chunks() const { return local_; }
+  const std::vector<int>& chunk_pairs() const { return chunk_pairs_; }
   long calls() const { return calls_; }
   long d_steps() const { return d_steps_; }
 
@@ -47,13 +60,17 @@ class Trainer {
   const std::vector<std::string>& g_names() const { return g_names_; }
 
  private:
-  StepReport d_step(const TrainBatch& b);
-  StepReport g_step(const TrainBatch& b);
-  float apply(Adam& opt, const std::vector<Tensor>& params, const std::vector<Tensor>& grads);
+  using ChunkLoss = std::function<Tensor(const TrainBatch&, const std::vector<float>& ages, std::map<std::string, float>&)>;
+  // Runs `loss` on every local chunk, sums the weighted gradients (and over ranks), applies them.
+  void run_chunks(const std::vector<TrainBatch>& chunks, Adam& opt, const std::vector<Tensor>& params, bool draw_ages,
+                  const ChunkLoss& loss, StepReport& r);
 
   Model& m_;
   TrainerOptions opt_;
-  Rng rng_;
+  Rng rng_;                      // global stream: target ages (the same on every rank)
+  std::vector<Rng> noise_rng_;   // one stream per chunk: noise maps
+  std::vector<int> chunk_pairs_, local_;
+  int total_pairs_ = 0;
   Adam opt_g_, opt_d_;
   std::vector<Tensor> g_params_, d_params_;
   std::vector<std::string> g_names_, d_names_;

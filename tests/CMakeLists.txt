@@ -2,6 +2,7 @@ find_package(doctest REQUIRED)
 # One executable per tests/test_*.cpp; each process gets its own PoCL kernel cache
 # (several processes sharing one cache can crash PoCL).
 file(GLOB SEMM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+list(REMOVE_ITEM SEMM_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cpp)  # support code, not a test
 add_library(semm_test_main STATIC test_main.cpp test_util.cpp op_check.cpp)
 target_link_libraries(semm_test_main PUBLIC semm doctest::doctest)
 target_compile_definitions(semm_test_main PUBLIC SEMM_SHARED_DIR="${SEMM_SHARED_DIR}"
@@ -22,3 +23,4 @@ add_test(NAME consumer_package COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_D
          -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
 set_tests_properties(consumer_package PROPERTIES
   ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/consumer_package" TIMEOUT 900)
+include(${CMAKE_CURRENT_SOURCE_DIR}/editor.cmake)

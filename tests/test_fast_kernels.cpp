@@ -29,9 +29,9 @@ BufferPtr upload(const std::vector<float>& h) {
   auto& rt = Runtime::get();
   BufferPtr b = rt.alloc(std::max<size_t>(1, h.size()) * sizeof(float));
   if (!h.empty())
-    cl_check(clEnqueueWriteBuffer(rt.queue(), b->mem(), CL_TRUE, 0, h.size() * sizeof(float), h.data(), 0, nullptr,
-                                  nullptr),
-             "clEnqueueWriteBuffer");
+    cl_check(
+        clEnqueueWriteBuffer(rt.queue(), b->mem(), CL_TRUE, 0, h.size() * sizeof(float), h.data(), 0, nullptr, nullptr),
+        "clEnqueueWriteBuffer");
   return b;
 }
 std::vector<float> download(const BufferPtr& b, size_t n) {
@@ -55,8 +55,8 @@ struct Case {
   int M, N, K;
   float alpha, beta;
   int batch = 1;
-  int pad = 0;           // extra leading-dimension padding
-  long off = 0;          // offset of A, B and C
+  int pad = 0;                          // extra leading-dimension padding
+  long off = 0;                         // offset of A, B and C
   bool bcastA = false, bcastB = false;  // batch stride 0
 };
 
@@ -150,7 +150,7 @@ std::vector<Case> gemm_cases() {
   for (int t = 0; t < 4; ++t) {
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 65, 97, 31, 1.f, 0.f, 1, 1, 5});
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 12, 64, 40, 2.f, -1.f});  // exact blocks, in-place B
-    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 24, 96, 9, 1.f, 0.f});   // exact blocks, packed B
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 24, 96, 9, 1.f, 0.f});    // exact blocks, packed B
     // batched, with strides, offsets and broadcasts (stride 0)
     Case b{(t & 1) != 0, (t & 2) != 0, 17, 33, 19, 0.5f, 0.25f, 3, 2, 3};
     cs.push_back(b);
@@ -161,18 +161,29 @@ std::vector<Case> gemm_cases() {
     cs.push_back(b);
     Case b2{(t & 1) != 0, (t & 2) != 0, 5, 70, 13, 1.f, 0.f, 4, 0, 0, false, true};  // in-place B, bcast B
     cs.push_back(b2);
+    // fused packing path (>= 16 panel x batch items), batched, edge panel, broadcast B
+    Case f{(t & 1) != 0, (t & 2) != 0, 29, 300, 37, 1.f, 0.5f, 2, 1, 4, false, t >= 2};
+    cs.push_back(f);
   }
-  cs.push_back(Case{false, false, 7, 9, 0, 1.f, 0.5f});   // K == 0: C = beta * C
-  cs.push_back(Case{false, false, 7, 9, 0, 1.f, 0.f});    // K == 0, beta == 0: C = 0
+  cs.push_back(Case{false, false, 7, 9, 0, 1.f, 0.5f});        // K == 0: C = beta * C
+  cs.push_back(Case{false, false, 7, 9, 0, 1.f, 0.f});         // K == 0, beta == 0: C = 0
   cs.push_back(Case{false, true, 13, 1100, 2100, 1.f, 0.5f});  // K chunks and N chunks of the packed path
   cs.push_back(Case{true, false, 3, 257, 2049, 1.f, 0.f});     // K chunks on the in-place-B path
+  cs.push_back(Case{false, true, 600, 520, 1000, 1.f, 0.5f});  // K chunks x 2 row-block groups, fused
+  for (int t = 0; t < 4; ++t)  // fused with several panels per work-item (>= 256 panel x batch items)
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 13, 8200, 5, 1.f, t == 1 ? 0.5f : 0.f, 1, 2, 1});
+  cs.push_back(Case{false, false, 25, 4100, 7, 1.f, 0.f, 2, 0, 0, false, true});
+  for (int t = 0; t < 4; ++t) {  // tall and narrow: solved as C^T = op(B)^T op(A)^T (transposed store)
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 520, 70, 33, 1.f, t == 2 ? 0.5f : 0.f, 1, 1, 3});
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 260, 40, 17, -1.f, 0.25f, 2, 0, 2, t == 1, t == 3});
+  }
   return cs;
 }
 
 std::string name(const Case& c) {
   char buf[160];
-  std::snprintf(buf, sizeof buf, "ta=%d tb=%d M=%d N=%d K=%d alpha=%g beta=%g batch=%d pad=%d off=%ld bcast=%d%d",
-                c.ta, c.tb, c.M, c.N, c.K, c.alpha, c.beta, c.batch, c.pad, c.off, c.bcastA, c.bcastB);
+  std::snprintf(buf, sizeof buf, "ta=%d tb=%d M=%d N=%d K=%d alpha=%g beta=%g batch=%d pad=%d off=%ld bcast=%d%d", c.ta,
+                c.tb, c.M, c.N, c.K, c.alpha, c.beta, c.batch, c.pad, c.off, c.bcastA, c.bcastB);
   return buf;
 }
 
@@ -193,4 +204,165 @@ TEST_CASE("gemm_gpu matches a double-precision reference") {
     INFO(name(c));
     CHECK(run_case(c, gemm_gpu, g) == 0);
   }
+}
+
+// ------------------------------------------------------------------------------------------
+// Direct 3x3 stride-1 pad-1 convolutions.
+namespace {
+
+struct ConvCase {
+  int N, C, O, H, W;
+};
+
+ConvDesc conv_desc(const ConvCase& c) {
+  ConvDesc d;
+  d.N = c.N;
+  d.C = c.C;
+  d.H = c.H;
+  d.W = c.W;
+  d.O = c.O;
+  d.kh = d.kw = 3;
+  d.stride = 1;
+  d.pad = 1;
+  d.OH = c.H;
+  d.OW = c.W;
+  return d;
+}
+
+// Compares got with ref (sum of |terms| in scale) for dot products of length K.
+int compare(const std::vector<float>& got, const std::vector<double>& ref, const std::vector<double>& scale, long K,
+            const char* what) {
+  int bad = 0;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    double err = std::fabs(double(got[i]) - ref[i]);
+    if (!(err <= tol(K, scale[i]))) {
+      if (bad < 3) std::printf("  %s mismatch at %zu: got %.9g want %.9g\n", what, i, got[i], ref[i]);
+      ++bad;
+    }
+  }
+  return bad;
+}
+
+enum class Pass { Fwd, BwdData, BwdWeight };
+
+int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
+  const ConvDesc d = conv_desc(c);
+  const int N = c.N, C = c.C, O = c.O, H = c.H, W = c.W;
+  const size_t nx = size_t(N) * C * H * W, ny = size_t(N) * O * H * W, nw = size_t(O) * C * 9;
+  std::vector<float> hx = randv(nx, g), hy = randv(ny, g), hw = randv(nw, g);
+  auto X = [&](int n, int ch, int y, int x) -> double {
+    return (y < 0 || y >= H || x < 0 || x >= W) ? 0.0 : hx[((size_t(n) * C + ch) * H + y) * W + x];
+  };
+  auto GY = [&](int n, int o, int y, int x) -> double {
+    return (y < 0 || y >= H || x < 0 || x >= W) ? 0.0 : hy[((size_t(n) * O + o) * H + y) * W + x];
+  };
+  auto WT = [&](int o, int ch, int ky, int kx) -> double { return hw[((size_t(o) * C + ch) * 3 + ky) * 3 + kx]; };
+  std::vector<double> ref, scale;
+  std::vector<float> poison;
+  long K = 0;
+  bool handled = false;
+  std::vector<float> got;
+  if (pass == Pass::Fwd) {
+    K = long(C) * 9;
+    for (int n = 0; n < N; ++n)
+      for (int o = 0; o < O; ++o)
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) {
+            double s = 0, a = 0;
+            for (int ch = 0; ch < C; ++ch)
+              for (int ky = 0; ky < 3; ++ky)
+                for (int kx = 0; kx < 3; ++kx) {
+                  double t = X(n, ch, y + ky - 1, x + kx - 1) * WT(o, ch, ky, kx);
+                  s += t;
+                  a += std::fabs(t);
+                }
+            ref.push_back(s);
+            scale.push_back(a);
+          }
+    BufferPtr dx = upload(hx), dw = upload(hw), dy = upload(std::vector<float>(ny, NAN));
+    handled = conv2d_forward_direct_cpu(d, dx->mem(), dw->mem(), dy->mem());
+    got = download(dy, ny);
+  } else if (pass == Pass::BwdData) {
+    K = long(O) * 9;
+    for (int n = 0; n < N; ++n)
+      for (int ch = 0; ch < C; ++ch)
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) {
+            double s = 0, a = 0;
+            for (int o = 0; o < O; ++o)
+              for (int ky = 0; ky < 3; ++ky)
+                for (int kx = 0; kx < 3; ++kx) {
+                  double t = GY(n, o, y - ky + 1, x - kx + 1) * WT(o, ch, ky, kx);
+                  s += t;
+                  a += std::fabs(t);
+                }
+            ref.push_back(s);
+            scale.push_back(a);
+          }
+    BufferPtr dgy = upload(hy), dw = upload(hw), dgx = upload(std::vector<float>(nx, NAN));
+    handled = conv2d_backward_data_direct_cpu(d, dgy->mem(), dw->mem(), dgx->mem());
+    got = download(dgx, nx);
+  } else {
+    K = long(N) * H * W;
+    for (int o = 0; o < O; ++o)
+      for (int ch = 0; ch < C; ++ch)
+        for (int ky = 0; ky < 3; ++ky)
+          for (int kx = 0; kx < 3; ++kx) {
+            double s = 0, a = 0;
+            for (int n = 0; n < N; ++n)
+              for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) {
+                  double t = GY(n, o, y, x) * X(n, ch, y + ky - 1, x + kx - 1);
+                  s += t;
+                  a += std::fabs(t);
+                }
+            ref.push_back(s);
+            scale.push_back(a);
+          }
+    BufferPtr dx = upload(hx), dgy = upload(hy), dgw = upload(std::vector<float>(nw, NAN));
+    handled = conv2d_backward_weight_direct_cpu(d, dx->mem(), dgy->mem(), dgw->mem());
+    got = download(dgw, nw);
+  }
+  if (!handled) {
+    std::printf("  direct kernel declined a 3x3 s1 p1 case\n");
+    return 1;
+  }
+  return compare(got, ref, scale, K, pass == Pass::Fwd ? "fwd" : pass == Pass::BwdData ? "bwd_data" : "bwd_weight");
+}
+
+std::vector<ConvCase> conv_cases() {
+  return {
+      {1, 1, 1, 1, 1},       {2, 3, 5, 7, 9},     {3, 17, 3, 5, 33}, {2, 3, 17, 17, 40},
+      {1, 9, 8, 1, 65},      {2, 20, 11, 4, 4},   {1, 31, 9, 3, 31}, {2, 4, 16, 32, 32},
+      {1, 2, 3, 65, 3},      {2, 180, 180, 3, 3},  // weights over the L2 budget: segment-fastest order
+      {1, 10, 10, 100, 150},                       // backward weight in several pixel chunks
+      {4, 100, 100, 17, 17},                       // backward weight in several image groups
+      {3, 20, 48, 12, 12},                         // small plane: backward weight as one GEMM over the batch
+  };
+}
+
+}  // namespace
+
+TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
+  std::mt19937 g(77);
+  for (const ConvCase& c : conv_cases())
+    for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
+      INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pass=" << int(p));
+      CHECK(run_conv_case(c, p, g) == 0);
+    }
+}
+
+TEST_CASE("direct convolutions decline what they do not handle") {
+  ConvDesc d = conv_desc({1, 3, 4, 8, 8});
+  d.stride = 2;
+  d.OH = d.OW = 4;
+  CHECK_FALSE(conv2d_forward_direct_cpu(d, nullptr, nullptr, nullptr));
+  d = conv_desc({1, 3, 4, 8, 8});
+  d.pad = 0;
+  d.OH = d.OW = 6;
+  CHECK_FALSE(conv2d_backward_data_direct_cpu(d, nullptr, nullptr, nullptr));
+  d = conv_desc({1, 3, 4, 8, 8});
+  d.kh = d.kw = 1;
+  d.pad = 0;
+  CHECK_FALSE(conv2d_backward_weight_direct_cpu(d, nullptr, nullptr, nullptr));
 }

@@ -59,7 +59,8 @@ TEST_CASE("an interrupted and resumed run ends with the uninterrupted run's exac
   CHECK(same == fa.tensors.size());  // weights and both Adam states, bit for bit
   CHECK(fa.metadata.at("calls") == "6");
   CHECK(fa.metadata.at("rng_offset") == fb.metadata.at("rng_offset"));
-  CHECK(fa.metadata.at("data_state") == fb.metadata.at("data_state"));
+  CHECK(fa.metadata.at("data_state.0") == fb.metadata.at("data_state.0"));
+  CHECK(fa.metadata.at("noise_offset") == fb.metadata.at("noise_offset"));
   CHECK(slurp(a + "/losses.csv") == slurp(b + "/losses.csv"));
   CHECK(fs::exists(a + "/loss_curve.png"));
   CHECK(fs::exists(a + "/samples/iter_0000003.png"));

@@ -1,0 +1,305 @@
+// Kernel benchmark: CPU-shaped GEMM and 3x3 convolutions (forward, backward-data,
+// backward-weight) on the OpenCL device, beside an OpenBLAS reference on the host (sgemm; for
+// convolutions im2col/col2im + sgemm), same machine, same run.
+//
+//   bench_kernels [--quick] [--no-ref] [--only=<substring>]
+//
+// One machine-readable line per case:
+//   BENCH case=<name> unit=GFLOP/s ours=<v> ref=<v|none> speedup=<ours/ref|none>
+// Timing: warm-up launch (excludes the PoCL compile), then repeated enqueues waited for once
+// with Runtime::finish(); best of several trials.
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "host/conv_raw.h"
+#include "host/gemm.h"
+#include "host/runtime.h"
+
+#ifdef SEMM_HAVE_BLAS
+#include <cblas.h>
+#endif
+
+using namespace semm;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+bool g_quick = false;
+bool g_no_ref = false;  // --no-ref: skip the OpenBLAS reference
+std::string g_only;     // --only=<substring>: run only matching cases
+bool selected(const std::string& name) { return g_only.empty() || name.find(g_only) != std::string::npos; }
+
+double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+
+// Best seconds per call of fn over several trials; each trial repeats fn until it has run for
+// at least min_trial_s, then calls sync once.
+double time_best(const std::function<void()>& fn, const std::function<void()>& sync) {
+  fn();  // warm-up: compile, pool allocations, first touch
+  sync();
+  const int trials = g_quick ? 2 : 4;
+  const double min_trial_s = g_quick ? 0.15 : 0.4;
+  double best = 1e30;
+  // estimate the cost of one call
+  double t0 = now_s();
+  fn();
+  sync();
+  double one = std::max(1e-6, now_s() - t0);
+  best = one;
+  int reps = std::max(1, int(min_trial_s / one));
+  for (int t = 0; t < trials; ++t) {
+    t0 = now_s();
+    for (int r = 0; r < reps; ++r) fn();
+    sync();
+    best = std::min(best, (now_s() - t0) / reps);
+  }
+  return best;
+}
+
+void dev_sync() { Runtime::get().finish(); }
+void host_sync() {}
+
+BufferPtr upload_random(size_t n, unsigned seed) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  std::vector<float> h(n);
+  for (auto& x : h) x = u(g);
+  auto& rt = Runtime::get();
+  BufferPtr b = rt.alloc(n * sizeof(float));
+  cl_check(clEnqueueWriteBuffer(rt.queue(), b->mem(), CL_TRUE, 0, n * sizeof(float), h.data(), 0, nullptr, nullptr),
+           "clEnqueueWriteBuffer");
+  return b;
+}
+std::vector<float> host_random(size_t n, unsigned seed) {
+  std::mt19937 g(seed);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  std::vector<float> h(n);
+  for (auto& x : h) x = u(g);
+  return h;
+}
+
+void report(const std::string& name, double ours, double ref) {
+  char rs[32] = "none", sp[32] = "none";
+  if (ref > 0) {
+    std::snprintf(rs, sizeof rs, "%.1f", ref);
+    std::snprintf(sp, sizeof sp, "%.3f", ours / ref);
+  }
+  std::printf("%-36s %9.1f %9s %8s\n", name.c_str(), ours, rs, sp);
+  std::printf("BENCH case=%s unit=GFLOP/s ours=%.1f ref=%s speedup=%s\n", name.c_str(), ours, rs, sp);
+  std::fflush(stdout);
+}
+
+// ---------------------------------------------------------------- GEMM
+void bench_gemm(const std::string& name, int M, int N, int K) {
+  if (!selected(name)) return;
+  GemmDesc d;
+  d.M = M;
+  d.N = N;
+  d.K = K;
+  d.lda = K;
+  d.ldb = N;
+  d.ldc = N;
+  BufferPtr A = upload_random(size_t(M) * K, 1), B = upload_random(size_t(K) * N, 2),
+            C = upload_random(size_t(M) * N, 3);
+  const double flop = 2.0 * M * N * K;
+  double t = time_best([&] { gemm_cpu(d, A->mem(), B->mem(), C->mem()); }, dev_sync);
+  double ref = 0;
+#ifdef SEMM_HAVE_BLAS
+  if (!g_no_ref) {
+    std::vector<float> a = host_random(size_t(M) * K, 1), b = host_random(size_t(K) * N, 2), c(size_t(M) * N);
+    double tr = time_best(
+        [&] {
+          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, M, N, K, 1.f, a.data(), K, b.data(), N, 0.f, c.data(),
+                      N);
+        },
+        host_sync);
+    ref = flop / tr * 1e-9;
+  }
+#endif
+  report(name, flop / t * 1e-9, ref);
+}
+
+// ---------------------------------------------------------------- conv reference (host)
+#ifdef SEMM_HAVE_BLAS
+void parallel_for(int n, const std::function<void(int, int)>& f) {  // f(begin, end) on 2 threads
+  int h = n / 2;
+  std::thread th([&] { f(0, h); });
+  f(h, n);
+  th.join();
+}
+// cols[(c*9 + ky*3 + kx), y*W + x] = x[c, y+ky-1, x+kx-1] (zero outside): 3x3, stride 1, pad 1
+void im2col3(const float* x, int C, int H, int W, float* cols) {
+  parallel_for(C, [&](int c0, int c1) {
+    for (int c = c0; c < c1; ++c)
+      for (int ky = 0; ky < 3; ++ky)
+        for (int kx = 0; kx < 3; ++kx) {
+          float* dst = cols + size_t(c * 9 + ky * 3 + kx) * H * W;
+          for (int y = 0; y < H; ++y) {
+            int sy = y + ky - 1;
+            float* row = dst + size_t(y) * W;
+            if (sy < 0 || sy >= H) {
+              std::memset(row, 0, sizeof(float) * W);
+              continue;
+            }
+            const float* src = x + (size_t(c) * H + sy) * W;
+            for (int xx = 0; xx < W; ++xx) {
+              int sx = xx + kx - 1;
+              row[xx] = (sx >= 0 && sx < W) ? src[sx] : 0.f;
+            }
+          }
+        }
+  });
+}
+void col2im3(const float* cols, int C, int H, int W, float* x) {
+  parallel_for(C, [&](int c0, int c1) {
+    for (int c = c0; c < c1; ++c) {
+      float* xc = x + size_t(c) * H * W;
+      std::memset(xc, 0, sizeof(float) * H * W);
+      for (int ky = 0; ky < 3; ++ky)
+        for (int kx = 0; kx < 3; ++kx) {
+          const float* src = cols + size_t(c * 9 + ky * 3 + kx) * H * W;
+          for (int y = 0; y < H; ++y) {
+            int sy = y + ky - 1;
+            if (sy < 0 || sy >= H) continue;
+            for (int xx = 0; xx < W; ++xx) {
+              int sx = xx + kx - 1;
+              if (sx >= 0 && sx < W) xc[size_t(sy) * W + sx] += src[size_t(y) * W + xx];
+            }
+          }
+        }
+    }
+  });
+}
+#endif
+
+enum class ConvPass { Fwd, BwdData, BwdWeight };
+
+void bench_conv(ConvPass pass, int Nb, int C, int H, int W) {
+  const int O = C;
+  ConvDesc d = make_conv_desc(Nb, C, H, W, O, 3, 3, 1, 1);
+  const char* pn = pass == ConvPass::Fwd ? "fwd" : pass == ConvPass::BwdData ? "bwd_data" : "bwd_weight";
+  std::string name = std::string("conv3x3_") + pn + "_c" + std::to_string(C) + "_" + std::to_string(H) + "x" +
+                     std::to_string(W) + (Nb > 1 ? "_b" + std::to_string(Nb) : "");
+  if (!selected(name)) return;
+  const size_t nx = size_t(Nb) * C * H * W, ny = size_t(Nb) * O * d.OH * d.OW, nw = size_t(O) * C * 9;
+  BufferPtr x = upload_random(nx, 1), y = upload_random(ny, 2), w = upload_random(nw, 3);
+  const double flop = 2.0 * Nb * O * d.OH * d.OW * C * 9;
+  std::function<void()> fn;
+  if (pass == ConvPass::Fwd) fn = [&] { conv2d_forward_raw(d, x->mem(), w->mem(), y->mem()); };
+  if (pass == ConvPass::BwdData) fn = [&] { conv2d_backward_data_raw(d, y->mem(), w->mem(), x->mem()); };
+  if (pass == ConvPass::BwdWeight) fn = [&] { conv2d_backward_weight_raw(d, x->mem(), y->mem(), w->mem()); };
+  double t = time_best(fn, dev_sync);
+  double ref = 0;
+#ifdef SEMM_HAVE_BLAS
+  if (!g_no_ref) {
+    const int HW = H * W, K9 = C * 9;
+    std::vector<float> hx = host_random(nx, 1), hy = host_random(ny, 2), hw = host_random(nw, 3);
+    std::vector<float> cols(size_t(K9) * HW);
+    std::function<void()> rf;
+    if (pass == ConvPass::Fwd)
+      rf = [&] {
+        for (int n = 0; n < Nb; ++n) {
+          im2col3(hx.data() + size_t(n) * C * HW, C, H, W, cols.data());
+          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, O, HW, K9, 1.f, hw.data(), K9, cols.data(), HW, 0.f,
+                      hy.data() + size_t(n) * O * HW, HW);
+        }
+      };
+    if (pass == ConvPass::BwdData)
+      rf = [&] {
+        for (int n = 0; n < Nb; ++n) {
+          cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, K9, HW, O, 1.f, hw.data(), K9,
+                      hy.data() + size_t(n) * O * HW, HW, 0.f, cols.data(), HW);
+          col2im3(cols.data(), C, H, W, hx.data() + size_t(n) * C * HW);
+        }
+      };
+    if (pass == ConvPass::BwdWeight)
+      rf = [&] {
+        for (int n = 0; n < Nb; ++n) {
+          im2col3(hx.data() + size_t(n) * C * HW, C, H, W, cols.data());
+          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, O, K9, HW, 1.f, hy.data() + size_t(n) * O * HW, HW,
+                      cols.data(), HW, n == 0 ? 0.f : 1.f, hw.data(), K9);
+        }
+      };
+    double tr = time_best(rf, host_sync);
+    ref = flop / tr * 1e-9;
+  }
+#endif
+  report(name, flop / t * 1e-9, ref);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--quick") == 0)
+      g_quick = true;
+    else if (std::strcmp(argv[i], "--no-ref") == 0)
+      g_no_ref = true;
+    else if (std::strncmp(argv[i], "--only=", 7) == 0)
+      g_only = argv[i] + 7;
+    else {
+      std::fprintf(stderr, "usage: %s [--quick] [--no-ref] [--only=<substring of case names>]\n", argv[0]);
+      return 2;
+    }
+  }
+#ifdef SEMM_HAVE_BLAS
+  // The reference is OpenBLAS with the kernel it picks for this CPU: these two variables are
+  // read when the library loads, so drop them and start again.
+  if (std::getenv("OPENBLAS_CORETYPE") || std::getenv("OPENBLAS_L2_SIZE")) {
+    unsetenv("OPENBLAS_CORETYPE");
+    unsetenv("OPENBLAS_L2_SIZE");
+    std::fprintf(stderr, "bench_kernels: re-executing without OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE\n");
+    execv("/proc/self/exe", argv);
+    std::perror("execv(/proc/self/exe)");
+    return 1;
+  }
+  const int ncores = int(std::max(1u, std::thread::hardware_concurrency()));
+  openblas_set_num_threads(ncores);
+  std::printf("reference: OpenBLAS core=%s threads=%d\n", openblas_get_corename(), openblas_get_num_threads());
+#else
+  std::printf("reference: none (built without BLAS)\n");
+#endif
+  auto& rt = Runtime::get();
+  std::printf("device: %s (%s kernels)\n", describe(rt.info()).c_str(),
+              rt.flavor() == KernelFlavor::Cpu ? "cpu-shaped" : "gpu-shaped");
+  std::printf("%-36s %9s %9s %8s\n", "case (GFLOP/s)", "ours", "openblas", "ratio");
+
+  const int sq_all[] = {256, 512, 1024, 2048};
+  for (int s : sq_all) {
+    if (g_quick && s == 2048) continue;
+    bench_gemm("gemm_" + std::to_string(s), s, s, s);
+  }
+  struct G {
+    int M, N, K;
+  };
+  std::vector<G> conv_shapes = {{32, 65536, 288},   {64, 16384, 576},   {64, 65536, 576},  {128, 4096, 1152},
+                                {128, 16384, 1152}, {128, 65536, 1152}, {256, 4096, 2304}, {256, 1024, 2304},
+                                {512, 4096, 4608},  {512, 256, 4608},   {512, 64, 4608}};
+  if (g_quick) conv_shapes = {{32, 65536, 288}, {128, 4096, 1152}, {512, 256, 4608}};
+  for (auto& g : conv_shapes)
+    bench_gemm("gemm_m" + std::to_string(g.M) + "_n" + std::to_string(g.N) + "_k" + std::to_string(g.K), g.M, g.N, g.K);
+
+  struct L {
+    int C, H;
+  };
+  std::vector<L> layers = {{32, 256}, {64, 128}, {128, 64}, {128, 32}, {256, 16}, {512, 8}, {512, 4}};
+  if (g_quick) layers = {{32, 256}, {128, 64}, {512, 8}};
+  const int batches[] = {1, 4};
+  for (ConvPass p : {ConvPass::Fwd, ConvPass::BwdData, ConvPass::BwdWeight})
+    for (auto& l : layers)
+      for (int nb : batches) {
+        if (g_quick && nb == 4) continue;
+        bench_conv(p, nb, l.C, l.H, l.H);
+      }
+  return 0;
+}
