@@ -40,6 +40,7 @@ const char* kTrainHelp =
     "  --device SPEC         OpenCL device (<platform>:<device>, gpu, cpu or a name substring);\n"
     "                        a comma list gives one per rank (indexed by the node-local rank)\n"
     "  --minutes M           stop with a checkpoint after M minutes\n"
+    "  --lr LR               Adam learning rate of both optimisers (default 0.002, the paper's)\n"
     "data parallelism (mpirun -np R semm train ...: one rank per device, rank 0 writes):\n"
     "  --pairs-per-rank LIST pairs of each rank's chunk, e.g. 4,1,1 (default --batch each)\n"
     "  --balance auto        size the chunks to each rank's measured speed (first iterations)\n"
@@ -86,6 +87,7 @@ int cmd_train(int argc, char** argv) {
     else if (a == "--freeze-tage") o.freeze_tage = true;
     else if (a == "--no-progress") o.progress = false;
     else if (a == "--device") o.device = arg_value(i, argc, argv);
+    else if (a == "--lr") o.lr = std::stof(arg_value(i, argc, argv));
     else if (a == "--minutes") o.max_minutes = std::stod(arg_value(i, argc, argv));
     else if (a == "--pairs-per-rank") o.pairs_per_rank = int_list(arg_value(i, argc, argv));
     else if (a == "--chunks") o.chunks = int_list(arg_value(i, argc, argv));

@@ -53,10 +53,13 @@ void Comm::init(int* argc, char*** argv) {
   }
 #endif
   (void)argc, (void)argv;
-  // PoCL's kernel cache is not safe to share between processes
-  if (g_world.size_ > 1 && !std::getenv("POCL_CACHE_DIR")) {
+  // PoCL's kernel cache is not safe to share between processes: each rank gets its own folder,
+  // below the user's POCL_CACHE_DIR when one is set
+  if (g_world.size_ > 1) {
+    const char* base = std::getenv("POCL_CACHE_DIR");
     const char* tmp = std::getenv("TMPDIR");
-    std::string dir = std::string(tmp ? tmp : "/tmp") + "/semm-pocl-cache-rank" + std::to_string(g_world.rank_);
+    std::string dir = base && *base ? std::string(base) + "/rank" + std::to_string(g_world.rank_)
+                                    : std::string(tmp ? tmp : "/tmp") + "/semm-pocl-cache-rank" + std::to_string(g_world.rank_);
     setenv("POCL_CACHE_DIR", dir.c_str(), 1);
   }
 }

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -40,7 +41,7 @@ void write_png(const std::string& path, const cv::Mat& img) {
 std::string describe_options(const TrainRunOptions& o, const SemmConfig& c, const std::string& data) {
   std::ostringstream s;
   s << "data " << data << "\nconfig " << o.config << "\niters " << o.iters << "\npairs_per_step " << o.pairs << "\nseed "
-    << o.seed << "\ncheckpoint_every " << o.checkpoint_every << "\nfreeze_tage " << o.freeze_tage << "\nlr 0.002\n"
+    << o.seed << "\ncheckpoint_every " << o.checkpoint_every << "\nfreeze_tage " << o.freeze_tage << "\nlr " << o.lr << "\n"
     << "betas_G 0 0.99\nbetas_D 0 0.99^(16/17)\nr1_every 16\ndevice " << Runtime::get().info().name << "\n";
   for (auto& [k, v] : c.to_metadata()) s << k << " " << v << "\n";
   return s.str();
@@ -96,6 +97,7 @@ int run_training(const TrainRunOptions& o) {
     TrainerOptions topt;
     topt.freeze_tage = o.freeze_tage;
     topt.seed = o.seed;
+    topt.lr = o.lr;
     if (n_chunks > 1) topt.chunk_pairs = chunk_pairs, topt.local_chunks = local;
     topt.comm = comm.distributed() ? &comm : nullptr;
     Trainer tr(model, topt);
@@ -216,6 +218,11 @@ int run_training(const TrainRunOptions& o) {
                        iter, latest.c_str());
         rc = 130;
         break;
+      }
+      if (const char* die = std::getenv("SEMM_TEST_DIE")) {  // testing: this rank dies abruptly here
+        int r = -1;
+        long at = -1;
+        if (std::sscanf(die, "%d:%ld", &r, &at) == 2 && r == comm.rank() && at == iter) std::_Exit(9);
       }
       auto ts = std::chrono::steady_clock::now();
       for (int k = 0; k < 2; ++k) {  // one D step, then one G step, each on its own minibatch

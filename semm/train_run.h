@@ -15,6 +15,7 @@ struct TrainRunOptions {
   uint64_t seed = 0;
   long checkpoint_every = 100, sample_every = 0;
   bool resume = false, freeze_tage = false, progress = true;
+  float lr = 0.002f;
   long stop_after = -1;  // stop (as on SIGINT) after this many iterations of this invocation
   double max_minutes = 0;  // stop (with a checkpoint) after this much time; 0 = no limit
   int heldout_ids = 2;     // synthetic runs: identities (other seed) for the before/after evaluation
