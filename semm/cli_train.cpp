@@ -9,7 +9,11 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "preprocess/dataset.h"
+#include "preprocess/map_io.h"
+#include "semm/editing_job.h"
 #include "preprocess/synthetic.h"
 #include "semm/cli.h"
 #include "semm/train_eval.h"
@@ -108,9 +112,117 @@ int cmd_train(int argc, char** argv) {
   return run_training(o);
 }
 
-int cmd_demo(int, char**) {
-  std::fprintf(stderr, "semm demo: not available in this build yet\n");
-  return 1;
+namespace {
+const char* kDemoHelp =
+    "usage: semm demo [--out DIR] [--minutes M] [--checkpoint CKPT] [--ids N] [--seed S] [--device SPEC]\n"
+    "Generates a synthetic dataset, trains the tiny configuration for M minutes (default 3) with\n"
+    "progress shown (skipped with --checkpoint), then reconstructs, expression-edits, age-edits and\n"
+    "line-edits a held-out synthetic face, writing renders, sheets and animations into DIR\n"
+    "(default ./semm_demo).\n";
+
+// A stroke mask (255 = stroke) across the forehead of the 256^2 UV layout.
+cv::Mat forehead_stroke() {
+  cv::Mat m = cv::Mat::zeros(256, 256, CV_8UC1);
+  cv::line(m, {80, 52}, {176, 48}, cv::Scalar(255), 2, cv::LINE_8);
+  return m;
+}
+}  // namespace
+
+int cmd_demo(int argc, char** argv) {
+  std::string out = "semm_demo", checkpoint, device;
+  double minutes = 3;
+  int ids = 6;
+  uint64_t seed = 0;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::printf("%s", kDemoHelp);
+      return 0;
+    } else if (a == "--out") out = arg_value(i, argc, argv);
+    else if (a == "--minutes") minutes = std::stod(arg_value(i, argc, argv));
+    else if (a == "--checkpoint") checkpoint = arg_value(i, argc, argv);
+    else if (a == "--ids") ids = std::stoi(arg_value(i, argc, argv));
+    else if (a == "--seed") seed = std::stoull(arg_value(i, argc, argv));
+    else if (a == "--device") device = arg_value(i, argc, argv);
+    else {
+      std::fprintf(stderr, "semm demo: unknown option '%s' (see semm demo --help)\n", a.c_str());
+      return 2;
+    }
+  }
+  if (!checkpoint.empty() && !fs::exists(checkpoint)) {
+    std::fprintf(stderr, "semm demo: %s: no such checkpoint\n", checkpoint.c_str());
+    return 2;
+  }
+  if (!device.empty()) Runtime::init(device);
+  fs::create_directories(out);
+  if (checkpoint.empty()) {
+    TrainRunOptions o;
+    o.synthetic_ids = ids;
+    o.out = (fs::path(out) / "training").string();
+    o.config = "tiny";
+    o.iters = 1000000;
+    o.max_minutes = minutes;
+    o.pairs = 2;
+    o.seed = seed;
+    o.checkpoint_every = 20;
+    o.heldout_ids = 1;
+    o.resume = fs::exists(fs::path(o.out) / "latest.safetensors");
+    std::printf("semm demo: training the tiny configuration for %.1f minutes on %d synthetic identities\n", minutes, ids);
+    int rc = run_training(o);
+    if (rc != 0) return rc;
+    checkpoint = (fs::path(o.out) / "latest.safetensors").string();
+  }
+  // a held-out synthetic face (an identity the training set does not contain)
+  auto who = prep::synthetic_identity(0, seed + 7777);
+  auto face = prep::make_synthetic_map(who, 0);
+  std::string input = (fs::path(out) / "input.png").string(), lines = (fs::path(out) / "input_lines.png").string();
+  std::string stroke = (fs::path(out) / "stroke.png").string();
+  prep::write_dpmap(input, face.x);
+  prep::write_line_map(lines, face.lines);
+  prep::write_line_map(stroke, forehead_stroke());
+  edit::ModelOptions mo;
+  mo.checkpoint = checkpoint;
+  Model model = edit::load_model(mo);
+  auto job = [&](edit::Command c, const std::string& output) {
+    edit::Job j;
+    j.command = c;
+    j.input = input;
+    j.output = (fs::path(out) / output).string();
+    j.in.lines = lines;
+    j.model = mo;
+    j.render = true;
+    j.sheet = true;
+    return j;
+  };
+  std::vector<std::string> written;
+  auto run = [&](const edit::Job& j) {
+    auto f = edit::run_job(j, &model);
+    written.insert(written.end(), f.begin(), f.end());
+  };
+  run(job(edit::Command::Reconstruct, "reconstruction.png"));
+  edit::Job smile = job(edit::Command::EditExpression, "smile.png");
+  smile.edit.expression = "2_smile";
+  run(smile);
+  edit::Job all = job(edit::Command::EditExpression, "expressions");
+  all.all_expressions = true;
+  run(all);
+  edit::Job old_age = job(edit::Command::EditAge, "age_65.png");
+  old_age.edit.age_years = 65;
+  run(old_age);
+  edit::Job prog = job(edit::Command::AgeProgression, "age_progression");
+  prog.frames = 12;
+  run(prog);
+  edit::Job inter = job(edit::Command::Interpolate, "to_brow_raiser");
+  inter.edit.expression = "19_brow_raiser";
+  inter.frames = 12;
+  run(inter);
+  edit::Job drawn = job(edit::Command::EditLines, "drawn_line.png");
+  drawn.draw = stroke;
+  run(drawn);
+  std::printf("semm demo: %zu files in %s\n", written.size(), fs::absolute(out).string().c_str());
+  for (const auto& f : written)
+    if (f.find("sheet") != std::string::npos || f.find(".gif") != std::string::npos) std::printf("  %s\n", f.c_str());
+  return 0;
 }
 
 }  // namespace semm::cli
