@@ -3,6 +3,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <atomic>
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
@@ -102,19 +103,30 @@ int run_training(const TrainRunOptions& o) {
     topt.comm = comm.distributed() ? &comm : nullptr;
     Trainer tr(model, topt);
     std::vector<std::unique_ptr<prep::FaceScapeDataset>> ds;
-    for (int c : local) {
-      prep::DatasetOptions dopt;
-      dopt.root = data;
-      dopt.clean_list = o.clean_list;
-      dopt.info_list = o.info_list;
-      dopt.pairs_per_batch = chunk_pairs[size_t(c)];
-      dopt.seed = n_chunks > 1 ? o.seed + 1000003ull * uint64_t(c + 1) : o.seed;
-      dopt.shard_index = c, dopt.shard_count = n_chunks;  // disjoint shards
-      ds.push_back(std::make_unique<prep::FaceScapeDataset>(dopt));
-    }
+    auto make_datasets = [&]() {
+      ds.clear();
+      for (int c : local) {
+        prep::DatasetOptions dopt;
+        dopt.root = data;
+        dopt.clean_list = o.clean_list;
+        dopt.info_list = o.info_list;
+        dopt.pairs_per_batch = chunk_pairs[size_t(c)];
+        dopt.seed = n_chunks > 1 ? o.seed + 1000003ull * uint64_t(c + 1) : o.seed;
+        dopt.shard_index = c, dopt.shard_count = n_chunks;  // disjoint shards
+        ds.push_back(std::make_unique<prep::FaceScapeDataset>(dopt));
+      }
+    };
+    make_datasets();
     const std::string latest = (fs::path(o.out) / "latest.safetensors").string();
     std::string layout;
-    for (int p : chunk_pairs) layout += (layout.empty() ? "" : ",") + std::to_string(p);
+    auto make_layout = [&] {
+      layout.clear();
+      for (int p : chunk_pairs) layout += (layout.empty() ? "" : ",") + std::to_string(p);
+    };
+    make_layout();
+    const bool balancing = o.balance_auto && comm.distributed() && !o.resume;
+    const long balance_after = 2;  // iterations measured with the initial split
+    if (balancing) tr.set_measure(true);
     if (o.resume) {
       if (!fs::exists(latest)) throw std::runtime_error(latest + ": nothing to resume (no checkpoint)");
       auto meta = tr.load(latest);
@@ -236,6 +248,32 @@ int run_training(const TrainRunOptions& o) {
       }
       step_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
       ++iter;
+      if (balancing && iter - started == balance_after) {
+        // pairs proportional to each rank's measured speed (pairs per compute second), total kept
+        double speed = double(chunk_pairs[size_t(comm.rank())]) / std::max(tr.compute_seconds(), 1e-9);
+        auto speeds = comm.allgather(speed);
+        double sum = 0;
+        for (double v : speeds) sum += v;
+        std::vector<int> next(size_t(comm.size()), 1);
+        int left = total_pairs - comm.size();
+        std::vector<std::pair<double, int>> frac;
+        for (int r = 0; r < comm.size(); ++r) {
+          double want = speeds[size_t(r)] / sum * total_pairs - 1.0;
+          int whole = std::max(0, int(want));
+          whole = std::min(whole, left);
+          next[size_t(r)] += whole, left -= whole;
+          frac.push_back({want - whole, r});
+        }
+        std::sort(frac.rbegin(), frac.rend());
+        for (size_t k = 0; left > 0; k = (k + 1) % frac.size(), --left) next[size_t(frac[k].second)]++;
+        chunk_pairs = next;
+        tr.set_chunk_pairs(chunk_pairs);
+        tr.set_measure(false);
+        make_datasets();  // the samplers restart with the new batch sizes
+        make_layout();
+        if (root) std::fprintf(stderr, "\nsemm train: --balance auto: pairs per rank %s (measured over %ld iterations)\n",
+                               layout.c_str(), balance_after);
+      }
       bar.update(iter, shown);
       if (iter % o.checkpoint_every == 0 || iter == o.iters) checkpoint(iter);
       if (sample_every > 0 && (iter % sample_every == 0 || iter == o.iters)) sheet(iter);

@@ -1,5 +1,6 @@
 #include "semm/trainer.h"
 
+#include <chrono>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -51,6 +52,7 @@ void Trainer::run_chunks(const std::vector<TrainBatch>& chunks, Adam& opt, const
   std::vector<float> ages = draw_ages ? rng_.uniform_host(size_t(global_rows)) : std::vector<float>();
   std::vector<Tensor> acc(params.size());
   std::map<std::string, float> values;
+  auto t0 = std::chrono::steady_clock::now();
   for (size_t k = 0; k < chunks.size(); ++k) {
     int c = local_[k];
     int row0 = 0;
@@ -70,6 +72,10 @@ void Trainer::run_chunks(const std::vector<TrainBatch>& chunks, Adam& opt, const
       Tensor gi = w == 1.f ? g[i].detach() : scale(g[i].detach(), w);
       acc[i] = acc[i].defined() ? add(acc[i], gi) : gi;
     }
+  }
+  if (measure_) {
+    Runtime::get().finish();
+    compute_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   if (opt_.comm) {
     // for chunks not computed here the other ranks contribute; losses are summed the same way
@@ -92,6 +98,13 @@ void Trainer::run_chunks(const std::vector<TrainBatch>& chunks, Adam& opt, const
   if (!std::isfinite(g2)) throw NonFiniteError("non-finite gradient (squared norm " + std::to_string(g2) + ")");
   r.grad_sq += g2;
   opt.step();
+}
+
+void Trainer::set_chunk_pairs(const std::vector<int>& pairs) {
+  if (pairs.size() != chunk_pairs_.size()) throw std::invalid_argument("set_chunk_pairs: the number of chunks is fixed");
+  chunk_pairs_ = pairs;
+  total_pairs_ = 0;
+  for (int p : pairs) total_pairs_ += p;
 }
 
 StepReport Trainer::step(const std::vector<TrainBatch>& chunks) {

@@ -45,6 +45,12 @@ class Trainer {
   StepReport step(const TrainBatch& batch) { return step(std::vector<TrainBatch>{batch}); }
   const std::vector<int>& local_chunks() const { return local_; }
   const std::vector<int>& chunk_pairs() const { return chunk_pairs_; }
+  // Re-sizes the chunks (same number, e.g. after measuring the ranks' speeds).
+  void set_chunk_pairs(const std::vector<int>& pairs);
+  // When on, every step waits for its local computation and records how long it took
+  // (before the allreduce): the measurement behind --balance auto.
+  void set_measure(bool on) { measure_ = on; }
+  double compute_seconds() const { return compute_seconds_; }
   long calls() const { return calls_; }
   long d_steps() const { return d_steps_; }
 
@@ -71,6 +77,8 @@ class Trainer {
   std::vector<Rng> noise_rng_;   // one stream per chunk: noise maps
   std::vector<int> chunk_pairs_, local_;
   int total_pairs_ = 0;
+  bool measure_ = false;
+  double compute_seconds_ = 0;
   Adam opt_g_, opt_d_;
   std::vector<Tensor> g_params_, d_params_;
   std::vector<std::string> g_names_, d_names_;
