@@ -222,6 +222,7 @@ int run_training(const TrainRunOptions& o) {
         bar.finish();
         checkpoint(iter);
         if (timed > 0 && stop == 0) {
+          sheet(iter);
           if (root) std::fprintf(stderr, "semm train: time budget reached at iteration %ld; checkpoint %s\n", iter, latest.c_str());
           break;
         }
