@@ -76,6 +76,7 @@ Comm& Comm::world() { return g_world; }
 void Comm::allreduce_tensors(const std::vector<Tensor>& ts) {
   if (size_ == 1) return;
 #ifdef SEMM_HAVE_MPI
+  Runtime::get().finish();  // the queued backward pass is compute, not communication
   auto t0 = std::chrono::steady_clock::now();
   auto q = Runtime::get().queue();
   std::vector<void*> ptrs(ts.size());
