@@ -8,10 +8,11 @@ lpips_loss.*) are dropped: the library rebuilds them.
 
 usage: convert_checkpoint.py <in.pth> <out.safetensors>
 """
-import json
 import os
-import struct
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from safetensors_write import write_safetensors  # noqa: E402
 
 
 def fail(msg):
@@ -82,26 +83,9 @@ def main():
     if not isinstance(sd, dict):
         fail("%s: expected a state dict, got %s" % (src, type(sd).__name__))
     meta = infer_config(sd, src)
-    header, blobs, off = {"__metadata__": meta}, [], 0
-    for k in sorted(sd):
-        if is_buffer(k):
-            continue
-        t = sd[k].detach().to(torch.float32).contiguous().cpu()
-        b = t.numpy().astype("<f4").tobytes()
-        header[k] = {"dtype": "F32", "shape": list(t.shape), "data_offsets": [off, off + len(b)]}
-        blobs.append(b)
-        off += len(b)
-    h = json.dumps(header, separators=(",", ":")).encode()
-    h += b" " * ((8 - (8 + len(h)) % 8) % 8)
-    tmp = "%s.tmp-%d" % (dst, os.getpid())
-    with open(tmp, "wb") as f:
-        f.write(struct.pack("<Q", len(h)))
-        f.write(h)
-        for b in blobs:
-            f.write(b)
-    os.replace(tmp, dst)
+    n = write_safetensors(dst, [(k, sd[k]) for k in sorted(sd) if not is_buffer(k)], meta)
     print("wrote %s: %d tensors, configuration inferred from shapes: %s" % (
-        dst, len(header) - 1, {k: v for k, v in meta.items() if k.startswith("net") or k.endswith("_ch")}))
+        dst, n, {k: v for k, v in meta.items() if k.startswith("net") or k.endswith("_ch")}))
 
 
 if __name__ == "__main__":
