@@ -168,6 +168,7 @@ int cmd_demo(int argc, char** argv) {
     o.heldout_ids = 1;
     o.resume = fs::exists(fs::path(o.out) / "latest.safetensors");
     std::printf("semm demo: training the tiny configuration for %.1f minutes on %d synthetic identities\n", minutes, ids);
+    std::fflush(stdout);
     int rc = run_training(o);
     if (rc != 0) return rc;
     checkpoint = (fs::path(o.out) / "latest.safetensors").string();
