@@ -17,6 +17,7 @@
 #include "preprocess/fs_util.h"
 #include "preprocess/map_io.h"
 #include "semm/cli.h"
+#include "semm/cli_args.h"
 #include "semm/editing_job.h"
 #include "semm/editing_output.h"
 #include "semm/mesh.h"
@@ -119,37 +120,6 @@ void print_help(const Spec& s) {
     if (shown) std::printf("%s\n", line.c_str());
   }
   if (s.options.count("--video")) std::printf("%s", kSequence);
-}
-
-bool wants_help(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") return true;
-  return false;
-}
-
-double parse_double(const std::string& flag, const std::string& v) {
-  size_t used = 0;
-  double d = 0;
-  try {
-    d = std::stod(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty()) throw std::invalid_argument(flag + " expects a number, got '" + v + "'");
-  return d;
-}
-
-long parse_int(const std::string& flag, const std::string& v, long lo, long hi) {
-  size_t used = 0;
-  long d = 0;
-  try {
-    d = std::stol(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty() || d < lo || d > hi)
-    throw std::invalid_argument(flag + " expects an integer " + std::to_string(lo) + ".." + std::to_string(hi) + ", got '" + v + "'");
-  return d;
 }
 
 std::vector<float> read_weights_file(const std::string& path) {

@@ -9,29 +9,12 @@
 #include "preprocess/map_io.h"
 #include "semm/cli.h"
 #include "semm/editing.h"
+#include "semm/cli_args.h"
 #include "semm/mesh.h"
 #include "semm/render.h"
 
 namespace semm::cli {
 namespace {
-
-bool wants_help(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") return true;
-  return false;
-}
-
-double number(const std::string& flag, const std::string& v) {
-  size_t used = 0;
-  double d = 0;
-  try {
-    d = std::stod(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty()) throw std::invalid_argument(flag + " expects a number, got '" + v + "'");
-  return d;
-}
 
 const char* kRenderUsage =
     "semm render MAP -o OUT.png [--normals] [--strength S] [--upscale N] [--albedo IMG] [--lines LINEMAP]\n"
@@ -66,8 +49,8 @@ int cmd_render(int argc, char** argv) {
       };
       if (a == "-o") out = value();
       else if (a == "--normals") normals = true;
-      else if (a == "--strength") ro.strength = float(number(a, value()));
-      else if (a == "--upscale") ro.upscale = int(number(a, value()));
+      else if (a == "--strength") ro.strength = float(parse_double(a, value()));
+      else if (a == "--upscale") ro.upscale = int(parse_double(a, value()));
       else if (a == "--albedo") albedo = value();
       else if (a == "--lines") lines = value();
       else if (a.rfind("-", 0) == 0) throw std::invalid_argument("unknown option " + a + " (see semm render --help)");
@@ -109,10 +92,10 @@ int cmd_displace_mesh(int argc, char** argv) {
       if (a == "-o") out = value();
       else if (a == "--mesh") mesh_path = value();
       else if (a == "--subdivide") {
-        const double v = number(a, value());
+        const double v = parse_double(a, value());
         if (v < 0 || v > 6 || v != int(v)) throw std::invalid_argument("--subdivide expects an integer 0..6");
         levels = int(v);
-      } else if (a == "--scale") scale = number(a, value());
+      } else if (a == "--scale") scale = parse_double(a, value());
       else if (a.rfind("-", 0) == 0) throw std::invalid_argument("unknown option " + a + " (see semm displace-mesh --help)");
       else if (in.empty()) in = a;
       else throw std::invalid_argument("unexpected argument '" + a + "'");
