@@ -39,11 +39,6 @@ file(GLOB SEMM_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/host/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/semm/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/preprocess/*.cpp)
-# developers working side by side can leave a half-written file out of their build
-set(SEMM_DEV_EXCLUDE "" CACHE STRING "regex of library sources to leave out (development only)")
-if(SEMM_DEV_EXCLUDE)
-  list(FILTER SEMM_SOURCES EXCLUDE REGEX "${SEMM_DEV_EXCLUDE}")
-endif()
 file(GLOB SEMM_HEADERS CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/host/*.h
   ${CMAKE_CURRENT_SOURCE_DIR}/semm/*.h

@@ -22,18 +22,8 @@ using namespace semm::prep;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    static int n = 0;
-    path = fs::temp_directory_path() / ("semm_prep_data_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string str() const { return path.string(); }
+struct TempDir : semm::test::TempDir {
+  TempDir() : semm::test::TempDir("semm_prep_data") {}
 };
 
 std::string sample_root() { return semm::test::shared_dir() + "/data/facescape_sample"; }

@@ -25,19 +25,8 @@ using namespace semm::prep;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    static int n = 0;
-    path = fs::temp_directory_path() / ("semm_prep_io_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string operator/(const std::string& f) const { return (path / f).string(); }
-  size_t count() const { return size_t(std::distance(fs::directory_iterator(path), fs::directory_iterator())); }
+struct TempDir : semm::test::TempDir {
+  TempDir() : semm::test::TempDir("semm_prep_io") {}
 };
 
 // Asserts that f throws std::runtime_error whose message contains `path` and `what`.

@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <set>
+#include <unistd.h>
 
 namespace semm::test {
 std::string shared_dir() {
@@ -19,5 +20,15 @@ bool skip_without_shared(const char* what) {
   if (said.insert(what).second)
     std::printf("SKIPPED (%s): ../shared is not present; set SEMM_SHARED to the folder with golden/ and data/\n", what);
   return true;
+}
+TempDir::TempDir(const std::string& tag) {
+  static int n = 0;
+  path = std::filesystem::temp_directory_path() / (tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(n++));
+  std::filesystem::create_directories(path);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path, ec);
 }
 }  // namespace semm::test
