@@ -56,16 +56,63 @@ inline float draw(uint4 r, int lane, int normal, float a, float b) {
   return v * a + b;  // mean b, std a
 }
 
+// draw() for the four lanes of one block at once: the same operations lane by lane (vector
+// arithmetic is exact per lane and FP_CONTRACT is off), so the values are bit-identical.
+inline float4 ln_poly4(float4 u) {
+  int4 e = ((as_int4(u) >> 23) & 0xff) - 127;
+  float4 m = as_float4((as_uint4(u) & 0x007fffffu) | 0x3f800000u);
+  int4 big = m > 1.41421356f;  // -1 where true
+  m = select(m, m * 0.5f, big);
+  e = e - big;
+  float4 t = m - 1.0f;
+  float4 q = (float4)(6.740404066e-02f);
+  q = q * t + -1.172752454e-01f; q = q * t + 1.192401061e-01f; q = q * t + -1.239917956e-01f;
+  q = q * t + 1.421259101e-01f;  q = q * t + -1.666804389e-01f; q = q * t + 2.000257767e-01f;
+  q = q * t + -2.500002361e-01f; q = q * t + 3.333330155e-01f; q = q * t + -4.999999969e-01f;
+  q = q * t + 1.000000001e+00f;
+  return convert_float4(e) * 0.693147181f + t * q;
+}
+inline float4 cos2pi_poly4(float4 u) {
+  float4 r = select(u, 1.0f - u, u > 0.5f);
+  int4 flip = r > 0.25f;
+  r = select(r, 0.5f - r, flip);
+  float4 s = select((float4)(1.0f), (float4)(-1.0f), flip);
+  float4 z = r * r;
+  float4 p = (float4)(7.536663273e+00f);
+  p = p * z + -2.639496090e+01f; p = p * z + 6.024331271e+01f; p = p * z + -8.545678821e+01f;
+  p = p * z + 6.493939372e+01f;  p = p * z + -1.973920880e+01f; p = p * z + 1.0f;
+  return s * p;
+}
+inline float4 draw4(uint4 r, int normal, float a, float b) {
+  if (!normal) return convert_float4(r >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
+  uint4 w1 = (uint4)(r.x, r.x, r.z, r.z), w2 = (uint4)(r.y, r.y, r.w, r.w);
+  float4 u1 = convert_float4((w1 >> 8) + 1u) * (1.0f / 16777216.0f);
+  float4 u2 = convert_float4(w2 >> 8) * (1.0f / 16777216.0f);
+  float4 sh = select(u2 - 0.25f, u2 + 0.75f, u2 < 0.25f);
+  u2 = (float4)(u2.x, sh.y, u2.z, sh.w);
+  float4 v = sqrt(-2.0f * ln_poly4(u1)) * cos2pi_poly4(u2);
+  return v * a + b;
+}
+
 __kernel void rng_fill(long n, int chunk, uint seed_lo, uint seed_hi, uint off_lo, uint off_hi, int normal,
                        float a, float b, __global float* y) {
   long i0 = (long)get_global_id(0) * chunk;
   long i1 = min(i0 + chunk, n);
+  const uint2 key = (uint2)(seed_lo, seed_hi);
   long blk = -1;
   uint4 r = (uint4)(0u);
-  for (long i = i0; i < i1; ++i) {
+  long i = i0;
+  for (; i < i1; ++i) {  // scalar until block-aligned, then whole blocks, then scalar again
+    if ((i & 3) == 0 && i + 4 <= i1) {
+      for (; i + 4 <= i1; i += 4) {  // one Philox call and one vector draw per 4 elements
+        long bk = i >> 2;
+        vstore4(draw4(philox((uint4)((uint)bk, (uint)(bk >> 32), off_lo, off_hi), key), normal, a, b), 0, y + i);
+      }
+      if (i == i1) break;
+    }
     if ((i >> 2) != blk) {
       blk = i >> 2;
-      r = philox((uint4)((uint)blk, (uint)(blk >> 32), off_lo, off_hi), (uint2)(seed_lo, seed_hi));
+      r = philox((uint4)((uint)blk, (uint)(blk >> 32), off_lo, off_hi), key);
     }
     y[i] = draw(r, (int)(i & 3), normal, a, b);
   }

@@ -219,6 +219,33 @@ Tensor log(const Tensor& x) {
 
 // ---- reductions -----------------------------------------------------------------------------
 
+// CPU flavour: 16 Kahan lanes per work-item along contiguous memory (runs of S when S is
+// reduced, 16 neighbouring outputs otherwise); partial sums over P parts, then one run per output.
+static void reduce_cpu(const NCS& i, const NCS& o, int rn, int rc, int rs, cl_mem x, cl_mem out) {
+  auto& rt = Runtime::get();
+  const long O = long(o.n * o.c * o.s);
+  const long pairs = long((rn ? i.n : 1) * (rc ? i.c : 1));
+  long items, P, R;
+  cl_kernel k;
+  if (rs) {
+    R = pairs * long(i.s);
+    P = std::max<long>(1, std::min<long>(R / 4096, (64 + O - 1) / O));
+    items = O;
+    k = rt.kernel("reduce", "reduce_sum_runs");
+  } else {
+    R = pairs;
+    items = (O / long(i.s)) * ((long(i.s) + 15) / 16);
+    P = std::max<long>(1, std::min<long>(R / 256, (64 + items - 1) / items));
+    k = rt.kernel("reduce", "reduce_sum_cols");
+  }
+  BufferPtr part = P > 1 ? rt.alloc(size_t(O * P) * sizeof(float)) : nullptr;
+  launch(k, {size_t(items * P)}, {1}, P, R, int(i.n), int(i.c), int(i.s), rn, rc, int(o.c), x,
+         P > 1 ? part->mem() : out);
+  if (P > 1)  // out[o] = sum of the P partials of o: one run of P floats per output
+    launch(rt.kernel("reduce", "reduce_sum_runs"), {size_t(O)}, {1}, 1L, P, 1, int(O), int(P), 0, 0, int(O),
+           part->mem(), out);
+}
+
 static void reduce_raw(const Tensor& x, const Tensor& out) {
   NCS i = ncs(x.shape()), o = ncs(out.shape());
   int rn = o.n == 1 && i.n > 1, rc = o.c == 1 && i.c > 1, rs = o.s == 1 && i.s > 1;
@@ -228,6 +255,10 @@ static void reduce_raw(const Tensor& x, const Tensor& out) {
   // split long reductions over P partial sums so small outputs still use the whole device
   long want = rt.flavor() == KernelFlavor::Gpu ? 4096 : 64;
   long P = std::max<long>(1, std::min<long>(R / 2048, (want + O - 1) / O));
+  if (rt.flavor() == KernelFlavor::Cpu && (rs || i.s >= 16)) {
+    reduce_cpu(i, o, rn, rc, rs, x.mem(), out.mem());
+    return;
+  }
   cl_kernel k = rt.kernel("reduce", "reduce_sum");
   bool gpu = rt.flavor() == KernelFlavor::Gpu;
   size_t local = gpu ? 64 : 1;

@@ -6,6 +6,9 @@
 #include <cstring>
 #include <sstream>
 
+#include <sched.h>
+#include <unistd.h>
+
 namespace semm {
 namespace detail {
 const std::map<std::string, std::string>& embedded_kernels();
@@ -55,7 +58,29 @@ static std::string device_string(cl_device_id d, cl_device_info what) {
   return s;
 }
 
+// PoCL's pthread device wakes its idle worker threads for every kernel; without pinning, Linux
+// often wakes a worker on the CPU of the thread that signalled it, which keeps computing, and the
+// worker starts only when the load balancer moves it, milliseconds later (measured on the 2-core
+// CI machine: a 0.7 ms kernel got no help from the second core, a 6 ms one 1.7x). Pinning
+// worker i to CPU i (POCL_AFFINITY=1) removes that. Done only when this process owns every CPU
+// and is the only rank on its node, and never over the user's own setting.
+static void pin_pocl_workers_by_default() {
+  if (std::getenv("POCL_AFFINITY") || std::getenv("POCL_MAX_PTHREAD_COUNT")) return;
+  for (const char* v : {"OMPI_COMM_WORLD_LOCAL_SIZE", "MPI_LOCALNRANKS", "SLURM_NTASKS_PER_NODE"}) {
+    const char* n = std::getenv(v);
+    if (n && std::atoi(n) > 1) return;
+  }
+  const long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+  cpu_set_t set;
+  if (ncpu < 2 || sched_getaffinity(0, sizeof set, &set) != 0) return;
+  for (long c = 0; c < ncpu; ++c)
+    if (c >= CPU_SETSIZE || !CPU_ISSET(int(c), &set)) return;
+  setenv("POCL_AFFINITY", "1", 0);
+}
+
 static std::vector<cl_platform_id> platforms() {
+  static const bool pinned = (pin_pocl_workers_by_default(), true);
+  (void)pinned;
   cl_uint n = 0;
   cl_int err = clGetPlatformIDs(0, nullptr, &n);
   if (err == -1001 /* CL_PLATFORM_NOT_FOUND_KHR */ || n == 0) return {};

@@ -67,6 +67,11 @@ TEST_CASE("RNG: device draws equal the host mirror bit for bit, and look right")
     CHECK(same == dev.size());
     CHECK(rng.offset() == 8);
   }
+  for (int64_t n : {int64_t(5), int64_t(4099), int64_t(200003)}) {  // every head / block / tail split of the chunks
+    Rng big(77, 3);
+    auto dev = big.normal({n}).to_host();
+    CHECK(dev == rng_host(77, 3, size_t(n), true, 1.f, 0.f));
+  }
   Rng a(1), b(1), c(2);
   CHECK(a.normal({64}).to_host() == b.normal({64}).to_host());
   CHECK(a.normal({64}).to_host() != c.normal({64}).to_host());
