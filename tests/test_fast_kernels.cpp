@@ -213,6 +213,7 @@ namespace {
 
 struct ConvCase {
   int N, C, O, H, W;
+  int pad = 1;  // 1: "same"; 0: "valid" (output (H-2) x (W-2))
 };
 
 ConvDesc conv_desc(const ConvCase& c) {
@@ -224,9 +225,9 @@ ConvDesc conv_desc(const ConvCase& c) {
   d.O = c.O;
   d.kh = d.kw = 3;
   d.stride = 1;
-  d.pad = 1;
-  d.OH = c.H;
-  d.OW = c.W;
+  d.pad = c.pad;
+  d.OH = c.H + 2 * c.pad - 2;
+  d.OW = c.W + 2 * c.pad - 2;
   return d;
 }
 
@@ -248,14 +249,14 @@ enum class Pass { Fwd, BwdData, BwdWeight };
 
 int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
   const ConvDesc d = conv_desc(c);
-  const int N = c.N, C = c.C, O = c.O, H = c.H, W = c.W;
-  const size_t nx = size_t(N) * C * H * W, ny = size_t(N) * O * H * W, nw = size_t(O) * C * 9;
+  const int N = c.N, C = c.C, O = c.O, H = c.H, W = c.W, OH = d.OH, OW = d.OW, p = c.pad;
+  const size_t nx = size_t(N) * C * H * W, ny = size_t(N) * O * OH * OW, nw = size_t(O) * C * 9;
   std::vector<float> hx = randv(nx, g), hy = randv(ny, g), hw = randv(nw, g);
   auto X = [&](int n, int ch, int y, int x) -> double {
     return (y < 0 || y >= H || x < 0 || x >= W) ? 0.0 : hx[((size_t(n) * C + ch) * H + y) * W + x];
   };
   auto GY = [&](int n, int o, int y, int x) -> double {
-    return (y < 0 || y >= H || x < 0 || x >= W) ? 0.0 : hy[((size_t(n) * O + o) * H + y) * W + x];
+    return (y < 0 || y >= OH || x < 0 || x >= OW) ? 0.0 : hy[((size_t(n) * O + o) * OH + y) * OW + x];
   };
   auto WT = [&](int o, int ch, int ky, int kx) -> double { return hw[((size_t(o) * C + ch) * 3 + ky) * 3 + kx]; };
   std::vector<double> ref, scale;
@@ -267,13 +268,13 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
     K = long(C) * 9;
     for (int n = 0; n < N; ++n)
       for (int o = 0; o < O; ++o)
-        for (int y = 0; y < H; ++y)
-          for (int x = 0; x < W; ++x) {
+        for (int y = 0; y < OH; ++y)
+          for (int x = 0; x < OW; ++x) {
             double s = 0, a = 0;
             for (int ch = 0; ch < C; ++ch)
               for (int ky = 0; ky < 3; ++ky)
                 for (int kx = 0; kx < 3; ++kx) {
-                  double t = X(n, ch, y + ky - 1, x + kx - 1) * WT(o, ch, ky, kx);
+                  double t = X(n, ch, y + ky - p, x + kx - p) * WT(o, ch, ky, kx);
                   s += t;
                   a += std::fabs(t);
                 }
@@ -293,7 +294,7 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
             for (int o = 0; o < O; ++o)
               for (int ky = 0; ky < 3; ++ky)
                 for (int kx = 0; kx < 3; ++kx) {
-                  double t = GY(n, o, y - ky + 1, x - kx + 1) * WT(o, ch, ky, kx);
+                  double t = GY(n, o, y - ky + p, x - kx + p) * WT(o, ch, ky, kx);
                   s += t;
                   a += std::fabs(t);
                 }
@@ -304,16 +305,16 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
     handled = conv2d_backward_data_direct_cpu(d, dgy->mem(), dw->mem(), dgx->mem());
     got = download(dgx, nx);
   } else {
-    K = long(N) * H * W;
+    K = long(N) * OH * OW;
     for (int o = 0; o < O; ++o)
       for (int ch = 0; ch < C; ++ch)
         for (int ky = 0; ky < 3; ++ky)
           for (int kx = 0; kx < 3; ++kx) {
             double s = 0, a = 0;
             for (int n = 0; n < N; ++n)
-              for (int y = 0; y < H; ++y)
-                for (int x = 0; x < W; ++x) {
-                  double t = GY(n, o, y, x) * X(n, ch, y + ky - 1, x + kx - 1);
+              for (int y = 0; y < OH; ++y)
+                for (int x = 0; x < OW; ++x) {
+                  double t = GY(n, o, y, x) * X(n, ch, y + ky - p, x + kx - p);
                   s += t;
                   a += std::fabs(t);
                 }
@@ -325,7 +326,7 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
     got = download(dgw, nw);
   }
   if (!handled) {
-    std::printf("  direct kernel declined a 3x3 s1 p1 case\n");
+    std::printf("  direct kernel declined a 3x3 s1 p%d case\n", p);
     return 1;
   }
   return compare(got, ref, scale, K, pass == Pass::Fwd ? "fwd" : pass == Pass::BwdData ? "bwd_data" : "bwd_weight");
@@ -339,6 +340,9 @@ std::vector<ConvCase> conv_cases() {
       {1, 10, 10, 100, 150},                       // backward weight in several pixel chunks
       {4, 100, 100, 17, 17},                       // backward weight in several image groups
       {3, 20, 48, 12, 12},                         // small plane: backward weight as one GEMM over the batch
+      // pad 0 ("valid", after an explicit reflection pad): output (H-2) x (W-2)
+      {1, 1, 1, 3, 3, 0},    {2, 3, 5, 7, 9, 0},  {3, 17, 3, 19, 35, 0}, {2, 4, 16, 34, 34, 0},
+      {1, 2, 3, 67, 5, 0},   {1, 10, 10, 102, 152, 0},  // backward weight in several pixel chunks
   };
 }
 
@@ -348,7 +352,8 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   std::mt19937 g(77);
   for (const ConvCase& c : conv_cases())
     for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
-      INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pass=" << int(p));
+      INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
+                 << " pass=" << int(p));
       CHECK(run_conv_case(c, p, g) == 0);
     }
 }
@@ -359,8 +364,8 @@ TEST_CASE("direct convolutions decline what they do not handle") {
   d.OH = d.OW = 4;
   CHECK_FALSE(conv2d_forward_direct_cpu(d, nullptr, nullptr, nullptr));
   d = conv_desc({1, 3, 4, 8, 8});
-  d.pad = 0;
-  d.OH = d.OW = 6;
+  d.pad = 2;
+  d.OH = d.OW = 10;
   CHECK_FALSE(conv2d_backward_data_direct_cpu(d, nullptr, nullptr, nullptr));
   d = conv_desc({1, 3, 4, 8, 8});
   d.kh = d.kw = 1;
