@@ -99,6 +99,53 @@ void report(const std::string& name, double ours, double ref) {
   std::fflush(stdout);
 }
 
+// ---------------------------------------------------------------- FMA peak
+// The device's float FMA ceiling: 12 independent float16 FMA chains per work-item (no memory
+// traffic), one work-item per compute unit and 64 in all. Printed with ref=none: it is the
+// roof every GEMM / convolution number here (ours and OpenBLAS's) sits under.
+const char* kPeakSrc = R"CL(
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void fma_peak(__global float* x, int n) {
+  float16 b = vload16(0, x), c = b * 0.5f;
+  float16 a0 = b + 1, a1 = b + 2, a2 = b + 3, a3 = b + 4, a4 = b + 5, a5 = b + 6;
+  float16 a6 = b + 7, a7 = b + 8, a8 = b + 9, a9 = b + 10, a10 = b + 11, a11 = b + 12;
+  for (int k = 0; k < n; ++k) {
+    a0 = fma(b, c, a0); a1 = fma(b, c, a1); a2 = fma(b, c, a2); a3 = fma(b, c, a3);
+    a4 = fma(b, c, a4); a5 = fma(b, c, a5); a6 = fma(b, c, a6); a7 = fma(b, c, a7);
+    a8 = fma(b, c, a8); a9 = fma(b, c, a9); a10 = fma(b, c, a10); a11 = fma(b, c, a11);
+  }
+  vstore16(a0 + a1 + a2 + a3 + a4 + a5 + a6 + a7 + a8 + a9 + a10 + a11, 1 + get_global_id(0), x);
+}
+)CL";
+
+void bench_peak() {
+  if (!selected("fma_peak")) return;
+  auto& rt = Runtime::get();
+  cl_int err = CL_SUCCESS;
+  cl_program prog = clCreateProgramWithSource(rt.context(), 1, &kPeakSrc, nullptr, &err);
+  cl_check(err, "clCreateProgramWithSource");
+  cl_device_id dev = rt.device();
+  cl_check(clBuildProgram(prog, 1, &dev, "", nullptr, nullptr), "clBuildProgram(fma_peak)");
+  cl_kernel k = clCreateKernel(prog, "fma_peak", &err);
+  cl_check(err, "clCreateKernel(fma_peak)");
+  const size_t items = 64;
+  const int n = g_quick ? 20000 : 100000;
+  BufferPtr x = upload_random(16 * (items + 1), 1);
+  cl_mem m = x->mem();
+  cl_check(clSetKernelArg(k, 0, sizeof m, &m), "clSetKernelArg");
+  cl_check(clSetKernelArg(k, 1, sizeof n, &n), "clSetKernelArg");
+  double t = time_best(
+      [&] {
+        const size_t one = 1;
+        cl_check(clEnqueueNDRangeKernel(rt.queue(), k, 1, nullptr, &items, &one, 0, nullptr, nullptr),
+                 "clEnqueueNDRangeKernel(fma_peak)");
+      },
+      dev_sync);
+  report("fma_peak", double(items) * n * 12 * 16 * 2 / t * 1e-9, 0);
+  clReleaseKernel(k);
+  clReleaseProgram(prog);
+}
+
 // ---------------------------------------------------------------- GEMM
 void bench_gemm(const std::string& name, int M, int N, int K) {
   if (!selected(name)) return;
@@ -274,6 +321,7 @@ int main(int argc, char** argv) {
               rt.flavor() == KernelFlavor::Cpu ? "cpu-shaped" : "gpu-shaped");
   std::printf("%-36s %9s %9s %8s\n", "case (GFLOP/s)", "ours", "openblas", "ratio");
 
+  bench_peak();
   const int sq_all[] = {256, 512, 1024, 2048};
   for (int s : sq_all) {
     if (g_quick && s == 2048) continue;
