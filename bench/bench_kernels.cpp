@@ -38,6 +38,7 @@ using Clock = std::chrono::steady_clock;
 bool g_quick = false;
 bool g_no_ref = false;  // --no-ref: skip the OpenBLAS reference
 std::string g_only;     // --only=<substring>: run only matching cases
+int g_shape[3] = {0, 0, 0};  // --gemm=M,N,K: run one GEMM of that shape only
 bool selected(const std::string& name) { return g_only.empty() || name.find(g_only) != std::string::npos; }
 
 double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
@@ -294,8 +295,11 @@ int main(int argc, char** argv) {
       g_no_ref = true;
     else if (std::strncmp(argv[i], "--only=", 7) == 0)
       g_only = argv[i] + 7;
+    else if (std::strncmp(argv[i], "--gemm=", 7) == 0 && std::sscanf(argv[i] + 7, "%d,%d,%d", &g_shape[0], &g_shape[1], &g_shape[2]) == 3)
+      ;
     else {
-      std::fprintf(stderr, "usage: %s [--quick] [--no-ref] [--only=<substring of case names>]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--quick] [--no-ref] [--only=<substring of case names>] [--gemm=M,N,K]\n",
+                   argv[0]);
       return 2;
     }
   }
@@ -321,6 +325,12 @@ int main(int argc, char** argv) {
               rt.flavor() == KernelFlavor::Cpu ? "cpu-shaped" : "gpu-shaped");
   std::printf("%-36s %9s %9s %8s\n", "case (GFLOP/s)", "ours", "openblas", "ratio");
 
+  if (g_shape[0] > 0) {  // one GEMM of the given shape only
+    bench_gemm("gemm_m" + std::to_string(g_shape[0]) + "_n" + std::to_string(g_shape[1]) + "_k" +
+                   std::to_string(g_shape[2]),
+               g_shape[0], g_shape[1], g_shape[2]);
+    return 0;
+  }
   bench_peak();
   const int sq_all[] = {256, 512, 1024, 2048};
   for (int s : sq_all) {

@@ -23,6 +23,29 @@
 #define SEG (16 * VN)
 #define RW 3  // out channels per backward-weight work-item (RW x 9 float16 accumulators)
 
+// Where tap (ky, kx) of the output at flattened position p reads, relative to p, and which taps
+// a build uses (host/conv_direct_cpu.cpp picks the build):
+//   default: stride 1, xp bordered as above: ky*Wp + kx, Wp = W + 2.
+//   -DS2:    stride 2, xp[n][c] holds the four phases xp_ab[i][j] = x[2i+a-pad][2j+b-pad] of the
+//            plane, each (H+1) x Wp with Wp = W + 1, phase stride PQ = XS / 4: tap (ky, kx)
+//            reads phase (ky & 1, kx & 1) shifted by (ky >> 1, kx >> 1).
+//   -DS2T -DPY=a -DPX=b: backward data of stride 2, output phase (a, b) of gx: xp is gy bordered
+//            by one zero row / column (Wp = W + 1 = OW + 2); only the taps with ky & 1 == a and
+//            kx & 1 == b, reading gy at (i - (ky >> 1), j - (kx >> 1)); weights transposed, not flipped.
+#if defined(S2)
+#define WPAD 1
+#define TAP(ky, kx) ((((ky)&1) * 2 + ((kx)&1)) * PQ + ((ky) >> 1) * Wp + ((kx) >> 1))
+#define USE_TAP(ky, kx) 1
+#elif defined(S2T)
+#define WPAD 1
+#define TAP(ky, kx) ((1 - ((ky) >> 1)) * Wp + (1 - ((kx) >> 1)))
+#define USE_TAP(ky, kx) ((((ky)&1) == PY) && (((kx)&1) == PX))
+#else
+#define WPAD 2
+#define TAP(ky, kx) ((ky)*Wp + (kx))
+#define USE_TAP(ky, kx) 1
+#endif
+
 // dst[plane][(y + oy) * dstride + x + ox] = src[plane][y][x]; every other element of the
 // dst plane (plane stride PS) is zero. One work-item per plane.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
@@ -57,10 +80,10 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
   for (int ci = 0; ci < INC; ++ci) {                                                \
     const long wo = (long)ci * cs;                                                  \
     _Pragma("unroll") for (int ky = 0; ky < 3; ++ky) {                              \
-      __global const float* xr = xs + ky * Wp;                                      \
       _Pragma("unroll") for (int kx = 0; kx < 3; ++kx) {                            \
+        if (!USE_TAP(ky, kx)) continue;                                             \
         float16 xv[VN];                                                             \
-        _Pragma("unroll") for (int v = 0; v < VN; ++v) xv[v] = vload16(0, xr + kx + 16 * v); \
+        _Pragma("unroll") for (int v = 0; v < VN; ++v) xv[v] = vload16(0, xs + TAP(ky, kx) + 16 * v); \
         _Pragma("unroll") for (int r = 0; r < RO; ++r) {                            \
           const float16 wv = (float16)(wr[r][wo + TOFF(ky * 3 + kx)]);              \
           _Pragma("unroll") for (int v = 0; v < VN; ++v) acc[r][v] = fma(wv, xv[v], acc[r][v]); \
@@ -80,7 +103,8 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
   const int ob = ofirst ? get_global_id(0) : get_global_id(1);
   const int seg = ofirst ? get_global_id(1) : get_global_id(0) % nseg;
   const int n = ofirst ? get_global_id(2) : get_global_id(0) / nseg;
-  const int Wp = W + 2;
+  const int Wp = W + WPAD, PQ = XS / 4;
+  (void)PQ;
   const int p0 = rowmode ? (seg / nsegrow) * Wp + (seg % nsegrow) * SEG : seg * SEG;
   __global const float* xs = xp + (long)n * INC * XS + p0;
   __global const float* wr[RO];
@@ -97,11 +121,15 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
 #pragma unroll
     for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
 
+#ifdef S2T
+  CONV_CI_LOOP(TPLUS)  // transposed (flip selects the transposed layout above), not flipped
+#else
   if (flip) {
     CONV_CI_LOOP(TMINUS)
   } else {
     CONV_CI_LOOP(TPLUS)
   }
+#endif
 
   y += offY + (long)n * OUTC * H * W;
   const int oy0 = p0 / Wp, ox0 = p0 - oy0 * Wp;
@@ -164,7 +192,8 @@ void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch,
   const int ng = chunk / pchunks, pc = chunk - ng * pchunks;
   const int n0 = ng * ipc, n1 = min(N, n0 + ipc);
   const int q0 = pc * pch, q1 = min(Lp, q0 + pch);
-  const int Wp = W + 2;
+  const int Wp = W + WPAD, PQ = XS / 4;
+  (void)PQ;
   const int o0 = obk * RW;
   int orow[RW];
 #pragma unroll
@@ -188,7 +217,7 @@ void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch,
         for (int ky = 0; ky < 3; ++ky)
 #pragma unroll
           for (int kx = 0; kx < 3; ++kx) {
-            const float16 xv = vload16(0, xs + q + ky * Wp + kx);
+            const float16 xv = vload16(0, xs + q + TAP(ky, kx));
             acc[0][ky * 3 + kx] = fma(gv0, xv, acc[0][ky * 3 + kx]);
             acc[1][ky * 3 + kx] = fma(gv1, xv, acc[1][ky * 3 + kx]);
             acc[2][ky * 3 + kx] = fma(gv2, xv, acc[2][ky * 3 + kx]);
@@ -261,4 +290,46 @@ void gather_channels(int O, int P, int N, __global const float* src, __global fl
   __global const float* s = src + ((long)n * O + o) * P;
   __global float* d = dst + ((long)o * N + n) * P;
   for (int i = 0; i < P; ++i) d[i] = s[i];
+}
+
+// Stride 2: dst[plane] = the four phases of src[plane] (H x W), phase (a, b) at dst + (2a+b)*PQ,
+// dst_ab[i][j] = src[2i+a-pad][2j+b-pad] (0 outside) for i < PH, j < Wq; the rest of each phase
+// is zero. One work-item per (plane, phase).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void phase_split(int H, int W, int pad, int PH, int Wq, int PQ, __global const float* src, __global float* dst) {
+  const long plane = get_global_id(0);
+  const int ph = get_global_id(1), a = ph >> 1, b = ph & 1;
+  src += plane * H * W;
+  dst += (plane * 4 + ph) * PQ;
+  for (int i = 0; i < PH; ++i) {
+    const int sy = 2 * i + a - pad;
+    __global float* row = dst + i * Wq;
+    if (sy < 0 || sy >= H) {
+      for (int j = 0; j < Wq; ++j) row[j] = 0.f;
+      continue;
+    }
+    __global const float* s = src + (long)sy * W;
+    for (int j = 0; j < Wq; ++j) {
+      const int sx = 2 * j + b - pad;
+      row[j] = sx >= 0 && sx < W ? s[sx] : 0.f;
+    }
+  }
+  for (int i = PH * Wq; i < PQ; ++i) dst[i] = 0.f;
+}
+
+// Stride 2, backward data: gx[plane][y][x] = g_ab[plane][(y+pad) >> 1][(x+pad) >> 1] with
+// a = (y+pad) & 1, b = (x+pad) & 1; phase (a, b) of all planes at g + (2a+b)*phase_len, each
+// plane GH x GW. One work-item per (plane, row).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void phase_merge(int H, int W, int pad, int GH, int GW, long phase_len, __global const float* g, __global float* gx) {
+  const long plane = get_global_id(0);
+  const int y = get_global_id(1);
+  const int a = (y + pad) & 1, i = (y + pad) >> 1;
+  __global const float* g0 = g + (2 * a) * phase_len + (plane * GH + i) * GW;  // b = 0
+  __global const float* g1 = g0 + phase_len;                                  // b = 1
+  __global float* out = gx + (plane * H + y) * W;
+  for (int x = 0; x < W; ++x) {
+    const int j = (x + pad) >> 1;
+    out[x] = ((x + pad) & 1) ? g1[j] : g0[j];
+  }
 }

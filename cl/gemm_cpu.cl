@@ -226,3 +226,25 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
     }
   }
 }
+
+// Split-K epilogue: C[m, n] = sum_s P[s][m][n] + beta * C[m, n] (P is S x M x N, contiguous);
+// work-item (row m, 16-column block j), partials added in order s = 0 .. S-1.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void sum_partials(int M, int N, int S, __global const float* P, float beta, __global float* C, long offC, int ldc) {
+  const int m = get_global_id(0), n0 = get_global_id(1) * 16;
+  const long MN = (long)M * N;
+  __global const float* p = P + (long)m * N + n0;
+  __global float* c = C + offC + (long)m * ldc + n0;
+  if (n0 + 16 <= N) {
+    float16 acc = vload16(0, p);
+    for (int s = 1; s < S; ++s) acc += vload16(0, p + s * MN);
+    if (beta != 0.f) acc = fma((float16)(beta), vload16(0, c), acc);
+    vstore16(acc, 0, c);
+    return;
+  }
+  for (int j = 0; n0 + j < N; ++j) {
+    float acc = p[j];
+    for (int s = 1; s < S; ++s) acc += p[j + s * MN];
+    c[j] = beta != 0.f ? fma(beta, c[j], acc) : acc;
+  }
+}

@@ -24,12 +24,35 @@ const std::string& options() {
   static const std::string o = "-DRO=" + std::to_string(kRO) + " -DVN=" + std::to_string(kVN);
   return o;
 }
+// Stride-2 builds of cl/conv_direct_cpu.cl: forward / backward weight on phase-split inputs, and
+// backward data for output phase (a, b).
+const std::string& options_s2() {
+  static const std::string o = options() + " -DS2";
+  return o;
+}
+std::string options_s2t(int a, int b) { return options() + " -DS2T -DPY=" + std::to_string(a) + " -DPX=" + std::to_string(b); }
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 // 3x3 stride 1 with zero padding 1 ("same") or 0 ("valid", e.g. after an explicit reflection pad).
 bool is_direct_3x3(const ConvDesc& d) {
   return d.kh == 3 && d.kw == 3 && d.stride == 1 && (d.pad == 0 || d.pad == 1) && d.N > 0 && d.C > 0 && d.O > 0 &&
          d.OH > 0 && d.OW > 0;
 }
+bool is_direct_3x3_s2(const ConvDesc& d) {
+  return d.kh == 3 && d.kw == 3 && d.stride == 2 && (d.pad == 0 || d.pad == 1) && d.N > 0 && d.C > 0 && d.O > 0 &&
+         d.OH > 0 && d.OW > 0;
+}
+// Stride 2: phase stride of the phase-split copy for an OH x OW output ((OH+1) x (OW+1) per
+// phase plus slack for the over-reads), and the copy itself (4 phases per plane).
+int phase_plane(int OH, int OW) { return int(round_up(size_t(OH + 1) * (OW + 1) + kSEG + 16, 16)); }
+BufferPtr phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src) {
+  auto& rt = Runtime::get();
+  const int PQ = phase_plane(OH, OW);
+  BufferPtr xp = rt.alloc(size_t(planes) * 4 * PQ * sizeof(float));
+  launch(rt.kernel("conv_direct_cpu", "phase_split", options()), {size_t(planes), 4}, {1, 1}, H, W, pad, OH + 1, OW + 1,
+         PQ, src, xp->mem());
+  return xp;
+}
+
 // Plane stride of the zero-bordered copy for an H x W output: (H+2) x (W+2) plus slack for the
 // over-reads of the last segment / pixel vector (see the .cl).
 int padded_plane(int H, int W) { return int(round_up(size_t(H + 2) * (W + 2) + kSEG + 16, 16)); }
@@ -48,10 +71,15 @@ BufferPtr bordered(int planes, int SH, int SW, int off, int OH, int OW, cl_mem s
 
 // out[N][OUTC][H][W] = sum over the 3x3 window of xp (from bordered(), for an H x W output);
 // flip: w is (INC, OUTC, 3, 3), transposed and flipped.
-void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem w, int flip, cl_mem out) {
+// opts / wpad / XS select the build and layout: stride 1 (options(), W + 2, padded_plane), stride 2
+// forward (options_s2(), W + 1, 4 * phase_plane), stride-2 backward data (options_s2t, W + 1, the
+// bordered gy's plane); offY: where this launch's output starts.
+void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem w, int flip, cl_mem out,
+                      const std::string& opts = options(), int wpad = 2, int XS = 0, long offY = 0) {
   auto& rt = Runtime::get();
-  cl_kernel kcv = rt.kernel("conv_direct_cpu", "conv3x3", options());
-  const int Wp = W + 2, XS = padded_plane(H, W);
+  cl_kernel kcv = rt.kernel("conv_direct_cpu", "conv3x3", opts);
+  const int Wp = W + wpad;
+  if (XS == 0) XS = padded_plane(H, W);
   const int OB = int(cdiv(size_t(OUTC), kRO));
   const int rowmode = W >= kSEG;
   const int nsegrow = int(cdiv(size_t(W), kSEG));
@@ -61,11 +89,40 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   const int ofirst = size_t(OUTC) * INC * 9 * sizeof(float) <= kL2Budget;
   std::vector<size_t> g =
       ofirst ? std::vector<size_t>{size_t(OB), S, size_t(N)} : std::vector<size_t>{S * N, size_t(OB), 1};
-  launch(kcv, g, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, ofirst, int(S), xp, w, flip, out, long(0));
+  launch(kcv, g, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, ofirst, int(S), xp, w, flip, out, offY);
+}
+// gw = sum over images and output pixels of gy x the 3x3 taps of xp (bordered or phase-split,
+// plane stride XS, row stride OW + wpad; build opts), for an OH x OW output.
+void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const std::string& opts, cl_mem gy, cl_mem gw) {
+  auto& rt = Runtime::get();
+  cl_kernel krp = rt.kernel("conv_direct_cpu", "repitch", options());
+  cl_kernel kbw = rt.kernel("conv_direct_cpu", "conv3x3_bwd_w", opts);
+  cl_kernel krd = rt.kernel("conv_direct_cpu", "reduce_partials", options());
+  const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW, Wp = W + wpad;
+  const int Lp = int(round_up(size_t(H) * Wp, 16));  // flattened gy plane, zero at ox >= W
+  BufferPtr gyp = rt.alloc(size_t(N) * O * Lp * sizeof(float));
+  launch(krp, {size_t(N) * O}, {1}, H, W, 0, 0, Wp, Lp, gy, long(0), gyp->mem());
+
+  // Pixel chunks whose gy and x rows (all channels) fit the L2 budget; small planes group images.
+  const int pch_max = std::max(256, int(kL2Budget / (size_t(O + C) * sizeof(float))) / 16 * 16);
+  const int pchunks = int(cdiv(size_t(Lp), size_t(pch_max)));
+  const int pch = int(round_up(cdiv(size_t(Lp), size_t(pchunks)), 16));
+  const int ipc = pchunks == 1 ? std::max(1, std::min(N, pch_max / Lp)) : 1;
+  const int ngroups = int(cdiv(size_t(N), size_t(ipc)));
+  const int nchunks = ngroups * pchunks;
+  const long steps_per_c = long(ipc) * (pch / 16);
+  const int cc = int(std::min<long>(C, std::max<long>(1, (kMinStepsPerItem + steps_per_c - 1) / steps_per_c)));
+  const size_t len = size_t(O) * C * 9;
+  BufferPtr part;
+  if (nchunks > 1) part = rt.alloc(size_t(nchunks) * len * sizeof(float));
+  launch(kbw, {cdiv(size_t(O), kRW), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
+         pch, pchunks, cc, xp, gyp->mem(), nchunks > 1 ? part->mem() : gw);
+  if (nchunks > 1) launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));
 }
 }  // namespace
 
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
+  if (is_direct_3x3_s2(d)) return conv2d_forward_s2_direct_cpu(d, x, w, y);
   if (!is_direct_3x3(d)) return false;
   BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
   conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
@@ -73,6 +130,7 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
 }
 
 bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
+  if (is_direct_3x3_s2(d)) return conv2d_backward_data_s2_direct_cpu(d, gy, w, gx);
   if (!is_direct_3x3(d)) return false;
   // The adjoint of a 3x3 stride-1 convolution with pad p is the 3x3 convolution of gy bordered
   // by 2 - p zeros, with the weight transposed (c <-> o) and flipped; its output is H x W.
@@ -82,6 +140,7 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
 }
 
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
+  if (is_direct_3x3_s2(d)) return conv2d_backward_weight_s2_direct_cpu(d, x, gy, gw);
   if (!is_direct_3x3(d)) return false;
   auto& rt = Runtime::get();
   if (d.OH * d.OW <= kSmallPlane && d.pad == 1) {  // (im2col_t builds "same" columns only)
@@ -99,32 +158,42 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
     gemm_cpu(g, g2->mem(), colT->mem(), gw);
     return true;
   }
-  cl_kernel krp = rt.kernel("conv_direct_cpu", "repitch", options());
-  cl_kernel kbw = rt.kernel("conv_direct_cpu", "conv3x3_bwd_w", options());
-  cl_kernel krd = rt.kernel("conv_direct_cpu", "reduce_partials", options());
   // In output coordinates (H x W = OH x OW) both pads are the "same" problem on a bordered x.
-  const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW, Wp = W + 2;
-  const int XS = padded_plane(H, W);
-  const int Lp = int(round_up(size_t(H) * Wp, 16));  // flattened gy plane, zero at ox >= W
-  BufferPtr xp = bordered(N * C, d.H, d.W, d.pad, H, W, x);
-  BufferPtr gyp = rt.alloc(size_t(N) * O * Lp * sizeof(float));
-  launch(krp, {size_t(N) * O}, {1}, H, W, 0, 0, Wp, Lp, gy, long(0), gyp->mem());
+  BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
+  conv3x3_weight_grad(d, xp->mem(), padded_plane(d.OH, d.OW), 2, options(), gy, gw);
+  return true;
+}
 
-  // Pixel chunks whose gy and x rows (all channels) fit the L2 budget; small planes group images.
-  const int pch_max = std::max(256, int(kL2Budget / (size_t(O + C) * sizeof(float))) / 16 * 16);
-  const int pchunks = int(cdiv(size_t(Lp), size_t(pch_max)));
-  const int pch = int(round_up(cdiv(size_t(Lp), size_t(pchunks)), 16));
-  const int ipc = pchunks == 1 ? std::max(1, std::min(N, pch_max / Lp)) : 1;
-  const int ngroups = int(cdiv(size_t(N), size_t(ipc)));
-  const int nchunks = ngroups * pchunks;
-  const long steps_per_c = long(ipc) * (pch / 16);
-  const int cc = int(std::min<long>(C, std::max<long>(1, (kMinStepsPerItem + steps_per_c - 1) / steps_per_c)));
-  const size_t len = size_t(O) * C * 9;
-  BufferPtr part;
-  if (nchunks > 1) part = rt.alloc(size_t(nchunks) * len * sizeof(float));
-  launch(kbw, {cdiv(size_t(O), kRW), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
-         pch, pchunks, cc, xp->mem(), gyp->mem(), nchunks > 1 ? part->mem() : gw);
-  if (nchunks > 1) launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));
+bool conv2d_forward_s2_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
+  if (!is_direct_3x3_s2(d)) return false;
+  BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
+  conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y, options_s2(), 1, 4 * phase_plane(d.OH, d.OW));
+  return true;
+}
+
+bool conv2d_backward_data_s2_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
+  if (!is_direct_3x3_s2(d)) return false;
+  // Phase (a, b) of the padded input gradient, (OH+1) x (OW+1), is a stride-1 correlation of gy
+  // (bordered by one zero row / column) with the taps ky & 1 == a, kx & 1 == b; then the four
+  // phases are interleaved into gx.
+  auto& rt = Runtime::get();
+  const int GH = d.OH + 1, GW = d.OW + 1;
+  const long phase_len = long(d.N) * d.C * GH * GW;
+  BufferPtr gp = bordered(d.N * d.O, d.OH, d.OW, 1, d.OH, d.OW, gy);
+  BufferPtr g = rt.alloc(size_t(4 * phase_len) * sizeof(float));
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 2; ++b)
+      conv3x3_bordered(d.N, d.O, d.C, GH, GW, gp->mem(), w, 1, g->mem(), options_s2t(a, b), 1,
+                       padded_plane(d.OH, d.OW), (2 * a + b) * phase_len);
+  launch(rt.kernel("conv_direct_cpu", "phase_merge", options()), {size_t(d.N) * d.C, size_t(d.H)}, {1, 1}, d.H, d.W,
+         d.pad, GH, GW, phase_len, g->mem(), gx);
+  return true;
+}
+
+bool conv2d_backward_weight_s2_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
+  if (!is_direct_3x3_s2(d)) return false;
+  BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
+  conv3x3_weight_grad(d, xp->mem(), 4 * phase_plane(d.OH, d.OW), 1, options_s2(), gy, gw);
   return true;
 }
 

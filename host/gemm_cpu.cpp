@@ -37,6 +37,10 @@ constexpr size_t kFusedMinPanels = 16;              // fused packing needs this 
 constexpr int kFusedPanels = 4;                     // panels per fused work-item when there are many
 constexpr size_t kFusedBpBudget = size_t(8) << 20;  // bytes of B panels per fused launch
 constexpr size_t kBpBudget = size_t(1) << 20;       // bytes of packed B per N chunk (separate packing)
+constexpr int kSplitMinK = 1024;                    // split K only into ranges at least this long
+constexpr size_t kSplitMaxTiles = 64;               // ... and only when C has fewer tiles than this
+constexpr size_t kSplitItems = 128;                 // aim for tiles * S work-items
+constexpr int kSplitMax = 16;
 
 const std::string& options() {
   static const std::string o = "-DRM=" + std::to_string(kRM) + " -DVN=" + std::to_string(kVN);
@@ -134,10 +138,40 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   }
 }
 
+// Long K, few tiles of C (e.g. convolution weight gradients, K = pixels): too little parallel work
+// and too many sequential K chunks. K is cut into S equal ranges run as one batched GEMM into
+// partial products (the remainder is added to the first), then summed in a fixed order.
+bool gemm_cpu_split_k(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
+  const size_t tiles = cdiv(size_t(d.M), kRM) * cdiv(size_t(d.N), kNB);
+  if (d.batch != 1 || d.K < 2 * kSplitMinK || tiles >= kSplitMaxTiles) return false;
+  const int S = int(std::min<size_t>({size_t(kSplitMax), size_t(d.K / kSplitMinK), cdiv(kSplitItems, tiles)}));
+  if (S < 2) return false;
+  auto& rt = Runtime::get();
+  const int ks = d.K / S, rem = d.K - S * ks;
+  const long MN = long(d.M) * d.N;
+  BufferPtr part = rt.alloc(size_t(S) * MN * sizeof(float));
+  GemmDesc p = d;
+  p.K = ks, p.beta = 0.f, p.ldc = d.N, p.offC = 0, p.batch = S, p.strideC = MN;
+  p.strideA = d.ta ? long(ks) * d.lda : ks;
+  p.strideB = d.tb ? ks : long(ks) * d.ldb;
+  gemm_cpu_impl(p, A, B, part->mem(), 0);
+  if (rem > 0) {
+    GemmDesc r = p;
+    r.K = rem, r.beta = 1.f, r.batch = 1, r.strideA = r.strideB = r.strideC = 0;
+    r.offA = d.offA + long(S) * (d.ta ? long(ks) * d.lda : ks);
+    r.offB = d.offB + long(S) * (d.tb ? ks : long(ks) * d.ldb);
+    gemm_cpu_impl(r, A, B, part->mem(), 0);
+  }
+  launch(rt.kernel("gemm_cpu", "sum_partials", options()), {size_t(d.M), cdiv(size_t(d.N), 16)}, {1, 1}, d.M, d.N, S,
+         part->mem(), d.beta, C, d.offC, d.ldc);
+  return true;
+}
+
 }  // namespace
 
 void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
   if (d.M <= 0 || d.N <= 0 || d.batch <= 0) return;
+  if (gemm_cpu_split_k(d, A, B, C)) return;
   gemm_cpu_impl(d, A, B, C, 0);
 }
 

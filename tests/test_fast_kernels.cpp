@@ -174,6 +174,11 @@ std::vector<Case> gemm_cases() {
   for (int t = 0; t < 4; ++t)  // fused with several panels per work-item (>= 256 panel x batch items)
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 13, 8200, 5, 1.f, t == 1 ? 0.5f : 0.f, 1, 2, 1});
   cs.push_back(Case{false, false, 25, 4100, 7, 1.f, 0.f, 2, 0, 0, false, true});
+  for (int t = 0; t < 4; ++t) {  // long K, few tiles: split-K partial products (with a remainder range)
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 17, 31, 5003, -0.75f, t % 2 ? 0.5f : 0.f, 1, 2, 7});
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 64, 288, 4100, 1.f, 1.f});  // a weight-gradient shape
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 3, 2, 16411, 1.f, t == 3 ? -1.f : 0.f, 1, 1, 3});
+  }
   for (int t = 0; t < 4; ++t) {  // tall and narrow: solved as C^T = op(B)^T op(A)^T (transposed store)
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 520, 70, 33, 1.f, t == 2 ? 0.5f : 0.f, 1, 1, 3});
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 260, 40, 17, -1.f, 0.25f, 2, 0, 2, t == 1, t == 3});
@@ -214,6 +219,7 @@ namespace {
 struct ConvCase {
   int N, C, O, H, W;
   int pad = 1;  // 1: "same"; 0: "valid" (output (H-2) x (W-2))
+  int stride = 1;
 };
 
 ConvDesc conv_desc(const ConvCase& c) {
@@ -224,10 +230,10 @@ ConvDesc conv_desc(const ConvCase& c) {
   d.W = c.W;
   d.O = c.O;
   d.kh = d.kw = 3;
-  d.stride = 1;
+  d.stride = c.stride;
   d.pad = c.pad;
-  d.OH = c.H + 2 * c.pad - 2;
-  d.OW = c.W + 2 * c.pad - 2;
+  d.OH = (c.H + 2 * c.pad - 3) / c.stride + 1;
+  d.OW = (c.W + 2 * c.pad - 3) / c.stride + 1;
   return d;
 }
 
@@ -249,7 +255,7 @@ enum class Pass { Fwd, BwdData, BwdWeight };
 
 int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
   const ConvDesc d = conv_desc(c);
-  const int N = c.N, C = c.C, O = c.O, H = c.H, W = c.W, OH = d.OH, OW = d.OW, p = c.pad;
+  const int N = c.N, C = c.C, O = c.O, H = c.H, W = c.W, OH = d.OH, OW = d.OW, p = c.pad, st = c.stride;
   const size_t nx = size_t(N) * C * H * W, ny = size_t(N) * O * OH * OW, nw = size_t(O) * C * 9;
   std::vector<float> hx = randv(nx, g), hy = randv(ny, g), hw = randv(nw, g);
   auto X = [&](int n, int ch, int y, int x) -> double {
@@ -274,7 +280,7 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
             for (int ch = 0; ch < C; ++ch)
               for (int ky = 0; ky < 3; ++ky)
                 for (int kx = 0; kx < 3; ++kx) {
-                  double t = X(n, ch, y + ky - p, x + kx - p) * WT(o, ch, ky, kx);
+                  double t = X(n, ch, st * y + ky - p, st * x + kx - p) * WT(o, ch, ky, kx);
                   s += t;
                   a += std::fabs(t);
                 }
@@ -286,21 +292,22 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
     got = download(dy, ny);
   } else if (pass == Pass::BwdData) {
     K = long(O) * 9;
-    for (int n = 0; n < N; ++n)
-      for (int ch = 0; ch < C; ++ch)
-        for (int y = 0; y < H; ++y)
-          for (int x = 0; x < W; ++x) {
-            double s = 0, a = 0;
-            for (int o = 0; o < O; ++o)
+    ref.assign(nx, 0.0);
+    scale.assign(nx, 0.0);
+    for (int n = 0; n < N; ++n)  // scatter every term of the forward into the input position it read
+      for (int o = 0; o < O; ++o)
+        for (int y = 0; y < OH; ++y)
+          for (int x = 0; x < OW; ++x)
+            for (int ch = 0; ch < C; ++ch)
               for (int ky = 0; ky < 3; ++ky)
                 for (int kx = 0; kx < 3; ++kx) {
-                  double t = GY(n, o, y - ky + p, x - kx + p) * WT(o, ch, ky, kx);
-                  s += t;
-                  a += std::fabs(t);
+                  const int iy = st * y + ky - p, ix = st * x + kx - p;
+                  if (iy < 0 || iy >= H || ix < 0 || ix >= W) continue;
+                  const size_t i = ((size_t(n) * C + ch) * H + iy) * W + ix;
+                  double t = GY(n, o, y, x) * WT(o, ch, ky, kx);
+                  ref[i] += t;
+                  scale[i] += std::fabs(t);
                 }
-            ref.push_back(s);
-            scale.push_back(a);
-          }
     BufferPtr dgy = upload(hy), dw = upload(hw), dgx = upload(std::vector<float>(nx, NAN));
     handled = conv2d_backward_data_direct_cpu(d, dgy->mem(), dw->mem(), dgx->mem());
     got = download(dgx, nx);
@@ -314,7 +321,7 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
             for (int n = 0; n < N; ++n)
               for (int y = 0; y < OH; ++y)
                 for (int x = 0; x < OW; ++x) {
-                  double t = GY(n, o, y, x) * X(n, ch, y + ky - p, x + kx - p);
+                  double t = GY(n, o, y, x) * X(n, ch, st * y + ky - p, st * x + kx - p);
                   s += t;
                   a += std::fabs(t);
                 }
@@ -326,7 +333,7 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
     got = download(dgw, nw);
   }
   if (!handled) {
-    std::printf("  direct kernel declined a 3x3 s1 p%d case\n", p);
+    std::printf("  direct kernel declined a 3x3 s%d p%d case\n", st, p);
     return 1;
   }
   return compare(got, ref, scale, K, pass == Pass::Fwd ? "fwd" : pass == Pass::BwdData ? "bwd_data" : "bwd_weight");
@@ -343,6 +350,11 @@ std::vector<ConvCase> conv_cases() {
       // pad 0 ("valid", after an explicit reflection pad): output (H-2) x (W-2)
       {1, 1, 1, 3, 3, 0},    {2, 3, 5, 7, 9, 0},  {3, 17, 3, 19, 35, 0}, {2, 4, 16, 34, 34, 0},
       {1, 2, 3, 67, 5, 0},   {1, 10, 10, 102, 152, 0},  // backward weight in several pixel chunks
+      // stride 2 (pad 0 after a blur, and pad 1), odd and even sizes
+      {1, 1, 1, 3, 3, 0, 2},   {2, 3, 5, 7, 9, 0, 2},   {3, 17, 3, 19, 34, 0, 2}, {2, 4, 16, 65, 65, 0, 2},
+      {1, 9, 8, 4, 66, 0, 2},  {2, 3, 5, 8, 9, 1, 2},   {1, 20, 11, 17, 31, 1, 2}, {2, 4, 16, 64, 64, 1, 2},
+      {1, 10, 10, 257, 130, 0, 2},                        // backward weight in several pixel chunks
+      {2, 180, 180, 9, 9, 0, 2},                          // weights over the L2 budget
   };
 }
 
@@ -353,15 +365,15 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   for (const ConvCase& c : conv_cases())
     for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
       INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
-                 << " pass=" << int(p));
+                 << " stride=" << c.stride << " pass=" << int(p));
       CHECK(run_conv_case(c, p, g) == 0);
     }
 }
 
 TEST_CASE("direct convolutions decline what they do not handle") {
   ConvDesc d = conv_desc({1, 3, 4, 8, 8});
-  d.stride = 2;
-  d.OH = d.OW = 4;
+  d.stride = 3;
+  d.OH = d.OW = 3;
   CHECK_FALSE(conv2d_forward_direct_cpu(d, nullptr, nullptr, nullptr));
   d = conv_desc({1, 3, 4, 8, 8});
   d.pad = 2;
