@@ -185,43 +185,43 @@ void parallel_for(int n, const std::function<void(int, int)>& f) {  // f(begin, 
   f(h, n);
   th.join();
 }
-// cols[(c*9 + ky*3 + kx), y*W + x] = x[c, y+ky-1, x+kx-1] (zero outside): 3x3, stride 1, pad 1
-void im2col3(const float* x, int C, int H, int W, float* cols) {
+// cols[(c*9 + ky*3 + kx), y*OW + x] = x[c, st*y+ky-pad, st*x+kx-pad] (zero outside), 3x3 taps
+void im2col3(const float* x, int C, int H, int W, int st, int pad, int OH, int OW, float* cols) {
   parallel_for(C, [&](int c0, int c1) {
     for (int c = c0; c < c1; ++c)
       for (int ky = 0; ky < 3; ++ky)
         for (int kx = 0; kx < 3; ++kx) {
-          float* dst = cols + size_t(c * 9 + ky * 3 + kx) * H * W;
-          for (int y = 0; y < H; ++y) {
-            int sy = y + ky - 1;
-            float* row = dst + size_t(y) * W;
+          float* dst = cols + size_t(c * 9 + ky * 3 + kx) * OH * OW;
+          for (int y = 0; y < OH; ++y) {
+            int sy = st * y + ky - pad;
+            float* row = dst + size_t(y) * OW;
             if (sy < 0 || sy >= H) {
-              std::memset(row, 0, sizeof(float) * W);
+              std::memset(row, 0, sizeof(float) * OW);
               continue;
             }
             const float* src = x + (size_t(c) * H + sy) * W;
-            for (int xx = 0; xx < W; ++xx) {
-              int sx = xx + kx - 1;
+            for (int xx = 0; xx < OW; ++xx) {
+              int sx = st * xx + kx - pad;
               row[xx] = (sx >= 0 && sx < W) ? src[sx] : 0.f;
             }
           }
         }
   });
 }
-void col2im3(const float* cols, int C, int H, int W, float* x) {
+void col2im3(const float* cols, int C, int H, int W, int st, int pad, int OH, int OW, float* x) {
   parallel_for(C, [&](int c0, int c1) {
     for (int c = c0; c < c1; ++c) {
       float* xc = x + size_t(c) * H * W;
       std::memset(xc, 0, sizeof(float) * H * W);
       for (int ky = 0; ky < 3; ++ky)
         for (int kx = 0; kx < 3; ++kx) {
-          const float* src = cols + size_t(c * 9 + ky * 3 + kx) * H * W;
-          for (int y = 0; y < H; ++y) {
-            int sy = y + ky - 1;
+          const float* src = cols + size_t(c * 9 + ky * 3 + kx) * OH * OW;
+          for (int y = 0; y < OH; ++y) {
+            int sy = st * y + ky - pad;
             if (sy < 0 || sy >= H) continue;
-            for (int xx = 0; xx < W; ++xx) {
-              int sx = xx + kx - 1;
-              if (sx >= 0 && sx < W) xc[size_t(sy) * W + sx] += src[size_t(y) * W + xx];
+            for (int xx = 0; xx < OW; ++xx) {
+              int sx = st * xx + kx - pad;
+              if (sx >= 0 && sx < W) xc[size_t(sy) * W + sx] += src[size_t(y) * OW + xx];
             }
           }
         }
@@ -232,12 +232,16 @@ void col2im3(const float* cols, int C, int H, int W, float* x) {
 
 enum class ConvPass { Fwd, BwdData, BwdWeight };
 
-void bench_conv(ConvPass pass, int Nb, int C, int H, int W) {
-  const int O = C;
-  ConvDesc d = make_conv_desc(Nb, C, H, W, O, 3, 3, 1, 1);
+// stride 1: C -> C, pad 1 (the resolution-preserving layers); stride 2: C -> O on the blurred
+// (H x W, odd) input, pad 0 (the downsampling layers of E and D).
+void bench_conv(ConvPass pass, int Nb, int C, int H, int W, int st = 1, int O = 0) {
+  if (O == 0) O = C;
+  const int pad = st == 1 ? 1 : 0;
+  ConvDesc d = make_conv_desc(Nb, C, H, W, O, 3, 3, st, pad);
   const char* pn = pass == ConvPass::Fwd ? "fwd" : pass == ConvPass::BwdData ? "bwd_data" : "bwd_weight";
-  std::string name = std::string("conv3x3_") + pn + "_c" + std::to_string(C) + "_" + std::to_string(H) + "x" +
-                     std::to_string(W) + (Nb > 1 ? "_b" + std::to_string(Nb) : "");
+  std::string name = std::string("conv3x3") + (st == 2 ? "s2_" : "_") + pn + "_c" + std::to_string(C) +
+                     (O != C ? "o" + std::to_string(O) : "") + "_" + std::to_string(H) + "x" + std::to_string(W) +
+                     (Nb > 1 ? "_b" + std::to_string(Nb) : "");
   if (!selected(name)) return;
   const size_t nx = size_t(Nb) * C * H * W, ny = size_t(Nb) * O * d.OH * d.OW, nw = size_t(O) * C * 9;
   BufferPtr x = upload_random(nx, 1), y = upload_random(ny, 2), w = upload_random(nw, 3);
@@ -250,32 +254,32 @@ void bench_conv(ConvPass pass, int Nb, int C, int H, int W) {
   double ref = 0;
 #ifdef SEMM_HAVE_BLAS
   if (!g_no_ref) {
-    const int HW = H * W, K9 = C * 9;
+    const int HW = H * W, P = d.OH * d.OW, K9 = C * 9;
     std::vector<float> hx = host_random(nx, 1), hy = host_random(ny, 2), hw = host_random(nw, 3);
-    std::vector<float> cols(size_t(K9) * HW);
+    std::vector<float> cols(size_t(K9) * P);
     std::function<void()> rf;
     if (pass == ConvPass::Fwd)
       rf = [&] {
         for (int n = 0; n < Nb; ++n) {
-          im2col3(hx.data() + size_t(n) * C * HW, C, H, W, cols.data());
-          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, O, HW, K9, 1.f, hw.data(), K9, cols.data(), HW, 0.f,
-                      hy.data() + size_t(n) * O * HW, HW);
+          im2col3(hx.data() + size_t(n) * C * HW, C, H, W, st, pad, d.OH, d.OW, cols.data());
+          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, O, P, K9, 1.f, hw.data(), K9, cols.data(), P, 0.f,
+                      hy.data() + size_t(n) * O * P, P);
         }
       };
     if (pass == ConvPass::BwdData)
       rf = [&] {
         for (int n = 0; n < Nb; ++n) {
-          cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, K9, HW, O, 1.f, hw.data(), K9,
-                      hy.data() + size_t(n) * O * HW, HW, 0.f, cols.data(), HW);
-          col2im3(cols.data(), C, H, W, hx.data() + size_t(n) * C * HW);
+          cblas_sgemm(CblasRowMajor, CblasTrans, CblasNoTrans, K9, P, O, 1.f, hw.data(), K9,
+                      hy.data() + size_t(n) * O * P, P, 0.f, cols.data(), P);
+          col2im3(cols.data(), C, H, W, st, pad, d.OH, d.OW, hx.data() + size_t(n) * C * HW);
         }
       };
     if (pass == ConvPass::BwdWeight)
       rf = [&] {
         for (int n = 0; n < Nb; ++n) {
-          im2col3(hx.data() + size_t(n) * C * HW, C, H, W, cols.data());
-          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, O, K9, HW, 1.f, hy.data() + size_t(n) * O * HW, HW,
-                      cols.data(), HW, n == 0 ? 0.f : 1.f, hw.data(), K9);
+          im2col3(hx.data() + size_t(n) * C * HW, C, H, W, st, pad, d.OH, d.OW, cols.data());
+          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, O, K9, P, 1.f, hy.data() + size_t(n) * O * P, P,
+                      cols.data(), P, n == 0 ? 0.f : 1.f, hw.data(), K9);
         }
       };
     double tr = time_best(rf, host_sync);
@@ -359,5 +363,10 @@ int main(int argc, char** argv) {
         if (g_quick && nb == 4) continue;
         bench_conv(p, nb, l.C, l.H, l.H);
       }
+  // downsampling layers: blurred input (2*OH + 1)^2, C -> min(2C, 512), batch 4
+  std::vector<L> down = {{32, 257}, {64, 129}, {128, 65}, {256, 33}, {512, 17}, {512, 9}};
+  if (g_quick) down = {{32, 257}, {256, 33}};
+  for (ConvPass p : {ConvPass::Fwd, ConvPass::BwdData, ConvPass::BwdWeight})
+    for (auto& l : down) bench_conv(p, 4, l.C, l.H, l.H, 2, std::min(2 * l.C, 512));
   return 0;
 }

@@ -29,21 +29,12 @@
 //   -DS2:    stride 2, xp[n][c] holds the four phases xp_ab[i][j] = x[2i+a-pad][2j+b-pad] of the
 //            plane, each (H+1) x Wp with Wp = W + 1, phase stride PQ = XS / 4: tap (ky, kx)
 //            reads phase (ky & 1, kx & 1) shifted by (ky >> 1, kx >> 1).
-//   -DS2T -DPY=a -DPX=b: backward data of stride 2, output phase (a, b) of gx: xp is gy bordered
-//            by one zero row / column (Wp = W + 1 = OW + 2); only the taps with ky & 1 == a and
-//            kx & 1 == b, reading gy at (i - (ky >> 1), j - (kx >> 1)); weights transposed, not flipped.
 #if defined(S2)
 #define WPAD 1
 #define TAP(ky, kx) ((((ky)&1) * 2 + ((kx)&1)) * PQ + ((ky) >> 1) * Wp + ((kx) >> 1))
-#define USE_TAP(ky, kx) 1
-#elif defined(S2T)
-#define WPAD 1
-#define TAP(ky, kx) ((1 - ((ky) >> 1)) * Wp + (1 - ((kx) >> 1)))
-#define USE_TAP(ky, kx) ((((ky)&1) == PY) && (((kx)&1) == PX))
 #else
 #define WPAD 2
 #define TAP(ky, kx) ((ky)*Wp + (kx))
-#define USE_TAP(ky, kx) 1
 #endif
 
 // dst[plane][(y + oy) * dstride + x + ox] = src[plane][y][x]; every other element of the
@@ -74,14 +65,13 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
 // i.e. row pointer wr[r] (out channel, clamped to OUTC-1 past the end: computed, not stored),
 // advanced by cs per in channel, tap t at +t or -t.
 // rowmode: segments are laid along rows (nsegrow per row) so full segments store as vectors;
-// otherwise segments tile the flattened plane (small images). ofirst: out-channel block is the
-// fastest global id (input strip reused across blocks) instead of the segment (of all images).
+// otherwise segments tile the flattened plane (small images). G: out-channel blocks per group
+// (see the work-item ids below).
 #define CONV_CI_LOOP(TOFF)                                                          \
   for (int ci = 0; ci < INC; ++ci) {                                                \
     const long wo = (long)ci * cs;                                                  \
     _Pragma("unroll") for (int ky = 0; ky < 3; ++ky) {                              \
       _Pragma("unroll") for (int kx = 0; kx < 3; ++kx) {                            \
-        if (!USE_TAP(ky, kx)) continue;                                             \
         float16 xv[VN];                                                             \
         _Pragma("unroll") for (int v = 0; v < VN; ++v) xv[v] = vload16(0, xs + TAP(ky, kx) + 16 * v); \
         _Pragma("unroll") for (int r = 0; r < RO; ++r) {                            \
@@ -96,13 +86,15 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
 #define TMINUS(t) (8 - (t))
 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, int ofirst, int nseg,
+void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, int G, int nseg,
              __global const float* xp, __global const float* w, int flip, __global float* y, long offY) {
-  // ofirst: ids (ob, seg, n); otherwise (n*nseg + seg, ob, 0), so a block's weights stay in
-  // cache over the segments of all images.
-  const int ob = ofirst ? get_global_id(0) : get_global_id(1);
-  const int seg = ofirst ? get_global_id(1) : get_global_id(0) % nseg;
-  const int n = ofirst ? get_global_id(2) : get_global_id(0) / nseg;
+  // ids (ob % G, n*nseg + seg, ob / G): the out-channel blocks of a group (whose weights fit in
+  // cache) run over one input strip before the strip moves on, and each group streams the
+  // input once.
+  const int ob = get_global_id(2) * G + get_global_id(0);
+  if (ob * RO >= OUTC) return;
+  const int seg = get_global_id(1) % nseg;
+  const int n = get_global_id(1) / nseg;
   const int Wp = W + WPAD, PQ = XS / 4;
   (void)PQ;
   const int p0 = rowmode ? (seg / nsegrow) * Wp + (seg % nsegrow) * SEG : seg * SEG;
@@ -121,15 +113,11 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
 #pragma unroll
     for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
 
-#ifdef S2T
-  CONV_CI_LOOP(TPLUS)  // transposed (flip selects the transposed layout above), not flipped
-#else
   if (flip) {
     CONV_CI_LOOP(TMINUS)
   } else {
     CONV_CI_LOOP(TPLUS)
   }
-#endif
 
   y += offY + (long)n * OUTC * H * W;
   const int oy0 = p0 / Wp, ox0 = p0 - oy0 * Wp;
@@ -315,21 +303,4 @@ void phase_split(int H, int W, int pad, int PH, int Wq, int PQ, __global const f
     }
   }
   for (int i = PH * Wq; i < PQ; ++i) dst[i] = 0.f;
-}
-
-// Stride 2, backward data: gx[plane][y][x] = g_ab[plane][(y+pad) >> 1][(x+pad) >> 1] with
-// a = (y+pad) & 1, b = (x+pad) & 1; phase (a, b) of all planes at g + (2a+b)*phase_len, each
-// plane GH x GW. One work-item per (plane, row).
-__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void phase_merge(int H, int W, int pad, int GH, int GW, long phase_len, __global const float* g, __global float* gx) {
-  const long plane = get_global_id(0);
-  const int y = get_global_id(1);
-  const int a = (y + pad) & 1, i = (y + pad) >> 1;
-  __global const float* g0 = g + (2 * a) * phase_len + (plane * GH + i) * GW;  // b = 0
-  __global const float* g1 = g0 + phase_len;                                  // b = 1
-  __global float* out = gx + (plane * H + y) * W;
-  for (int x = 0; x < W; ++x) {
-    const int j = (x + pad) >> 1;
-    out[x] = ((x + pad) & 1) ? g1[j] : g0[j];
-  }
 }

@@ -24,13 +24,12 @@ const std::string& options() {
   static const std::string o = "-DRO=" + std::to_string(kRO) + " -DVN=" + std::to_string(kVN);
   return o;
 }
-// Stride-2 builds of cl/conv_direct_cpu.cl: forward / backward weight on phase-split inputs, and
-// backward data for output phase (a, b).
+// Stride-2 build of cl/conv_direct_cpu.cl: forward / backward weight on phase-split inputs.
 const std::string& options_s2() {
   static const std::string o = options() + " -DS2";
   return o;
 }
-std::string options_s2t(int a, int b) { return options() + " -DS2T -DPY=" + std::to_string(a) + " -DPX=" + std::to_string(b); }
+
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 // 3x3 stride 1 with zero padding 1 ("same") or 0 ("valid", e.g. after an explicit reflection pad).
 bool is_direct_3x3(const ConvDesc& d) {
@@ -71,25 +70,29 @@ BufferPtr bordered(int planes, int SH, int SW, int off, int OH, int OW, cl_mem s
 
 // out[N][OUTC][H][W] = sum over the 3x3 window of xp (from bordered(), for an H x W output);
 // flip: w is (INC, OUTC, 3, 3), transposed and flipped.
-// opts / wpad / XS select the build and layout: stride 1 (options(), W + 2, padded_plane), stride 2
-// forward (options_s2(), W + 1, 4 * phase_plane), stride-2 backward data (options_s2t, W + 1, the
-// bordered gy's plane); offY: where this launch's output starts.
+// opts / wpad / XS select the build and layout: stride 1 (options(), W + 2, padded_plane) or
+// stride 2 (options_s2(), W + 1, 4 * phase_plane).
 void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem w, int flip, cl_mem out,
-                      const std::string& opts = options(), int wpad = 2, int XS = 0, long offY = 0) {
+                      const std::string& opts = options(), int wpad = 2, int XS = 0) {
   auto& rt = Runtime::get();
   cl_kernel kcv = rt.kernel("conv_direct_cpu", "conv3x3", opts);
   const int Wp = W + wpad;
   if (XS == 0) XS = padded_plane(H, W);
   const int OB = int(cdiv(size_t(OUTC), kRO));
-  const int rowmode = W >= kSEG;
+  // Segments along rows (whole-vector stores) unless the row tails waste more lanes than the
+  // discarded border columns of flattened segments (e.g. W = 33: 52 % vs 95 % useful).
   const int nsegrow = int(cdiv(size_t(W), kSEG));
+  const double row_use = double(W) / double(nsegrow * kSEG);
+  const double flat_use = double(H) * W / double(round_up(size_t(H) * Wp, kSEG));
+  const int rowmode = W >= kSEG && row_use >= flat_use;
   const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, kSEG);
-  // Weights that fit in L2 stay there while the input streams (out-channel block fastest);
-  // otherwise a block's weights stay while its segments run.
-  const int ofirst = size_t(OUTC) * INC * 9 * sizeof(float) <= kL2Budget;
-  std::vector<size_t> g =
-      ofirst ? std::vector<size_t>{size_t(OB), S, size_t(N)} : std::vector<size_t>{S * N, size_t(OB), 1};
-  launch(kcv, g, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, ofirst, int(S), xp, w, flip, out, offY);
+  // Out-channel blocks in groups whose weights fit the L2 budget: a group's weights stay in cache
+  // while the input streams through once (the out-channel block is the fastest id).
+  const size_t block_bytes = size_t(kRO) * INC * 9 * sizeof(float);
+  const int ngroups = int(cdiv(size_t(OB), std::max<size_t>(1, kL2Budget / block_bytes)));
+  const int G = int(cdiv(size_t(OB), size_t(ngroups)));
+  launch(kcv, {size_t(G), S * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode, G, int(S), xp, w,
+         flip, out, long(0));
 }
 // gw = sum over images and output pixels of gy x the 3x3 taps of xp (bordered or phase-split,
 // plane stride XS, row stride OW + wpad; build opts), for an OH x OW output.
@@ -130,7 +133,8 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
 }
 
 bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
-  if (is_direct_3x3_s2(d)) return conv2d_backward_data_s2_direct_cpu(d, gy, w, gx);
+  // Stride 2: im2col-free phase kernels for the adjoint were measured slower than GEMM + col2im
+  // (e.g. 120 vs 203 GFLOP/s at 128 -> 256 channels, 65x65), so that case stays with the GEMM.
   if (!is_direct_3x3(d)) return false;
   // The adjoint of a 3x3 stride-1 convolution with pad p is the 3x3 convolution of gy bordered
   // by 2 - p zeros, with the weight transposed (c <-> o) and flipped; its output is H x W.
@@ -171,27 +175,9 @@ bool conv2d_forward_s2_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem 
   return true;
 }
 
-bool conv2d_backward_data_s2_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
-  if (!is_direct_3x3_s2(d)) return false;
-  // Phase (a, b) of the padded input gradient, (OH+1) x (OW+1), is a stride-1 correlation of gy
-  // (bordered by one zero row / column) with the taps ky & 1 == a, kx & 1 == b; then the four
-  // phases are interleaved into gx.
-  auto& rt = Runtime::get();
-  const int GH = d.OH + 1, GW = d.OW + 1;
-  const long phase_len = long(d.N) * d.C * GH * GW;
-  BufferPtr gp = bordered(d.N * d.O, d.OH, d.OW, 1, d.OH, d.OW, gy);
-  BufferPtr g = rt.alloc(size_t(4 * phase_len) * sizeof(float));
-  for (int a = 0; a < 2; ++a)
-    for (int b = 0; b < 2; ++b)
-      conv3x3_bordered(d.N, d.O, d.C, GH, GW, gp->mem(), w, 1, g->mem(), options_s2t(a, b), 1,
-                       padded_plane(d.OH, d.OW), (2 * a + b) * phase_len);
-  launch(rt.kernel("conv_direct_cpu", "phase_merge", options()), {size_t(d.N) * d.C, size_t(d.H)}, {1, 1}, d.H, d.W,
-         d.pad, GH, GW, phase_len, g->mem(), gx);
-  return true;
-}
-
 bool conv2d_backward_weight_s2_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
-  if (!is_direct_3x3_s2(d)) return false;
+  // small planes: too few pixels for the pixel-vectorised kernel; im2col + split-K GEMM is faster
+  if (!is_direct_3x3_s2(d) || d.OH * d.OW <= kSmallPlane) return false;
   BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
   conv3x3_weight_grad(d, xp->mem(), 4 * phase_plane(d.OH, d.OW), 1, options_s2(), gy, gw);
   return true;

@@ -310,6 +310,10 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
                 }
     BufferPtr dgy = upload(hy), dw = upload(hw), dgx = upload(std::vector<float>(nx, NAN));
     handled = conv2d_backward_data_direct_cpu(d, dgy->mem(), dw->mem(), dgx->mem());
+    if (!handled && st == 2) {  // declined by design (slower than GEMM + col2im): check that fallback
+      conv2d_backward_data_raw(d, dgy->mem(), dw->mem(), dgx->mem());
+      handled = true;
+    }
     got = download(dgx, nx);
   } else {
     K = long(N) * OH * OW;
@@ -330,6 +334,10 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
           }
     BufferPtr dx = upload(hx), dgy = upload(hy), dgw = upload(std::vector<float>(nw, NAN));
     handled = conv2d_backward_weight_direct_cpu(d, dx->mem(), dgy->mem(), dgw->mem());
+    if (!handled && st == 2 && OH * OW <= 256) {  // declined by design: check the fallback it leaves to
+      conv2d_backward_weight_raw(d, dx->mem(), dgy->mem(), dgw->mem());
+      handled = true;
+    }
     got = download(dgw, nw);
   }
   if (!handled) {
