@@ -282,25 +282,37 @@ void gather_channels(int O, int P, int N, __global const float* src, __global fl
 
 // Stride 2: dst[plane] = the four phases of src[plane] (H x W), phase (a, b) at dst + (2a+b)*PQ,
 // dst_ab[i][j] = src[2i+a-pad][2j+b-pad] (0 outside) for i < PH, j < Wq; the rest of each phase
-// is zero. One work-item per (plane, phase).
+// is zero. One work-item per (plane, row phase a): both column phases from one read of each row
+// (32 floats split into their even and odd lanes).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void phase_split(int H, int W, int pad, int PH, int Wq, int PQ, __global const float* src, __global float* dst) {
   const long plane = get_global_id(0);
-  const int ph = get_global_id(1), a = ph >> 1, b = ph & 1;
+  const int a = get_global_id(1);
   src += plane * H * W;
-  dst += (plane * 4 + ph) * PQ;
+  __global float* d0 = dst + (plane * 4 + 2 * a) * PQ;  // phase (a, 0)
+  __global float* d1 = d0 + PQ;                         // phase (a, 1)
   for (int i = 0; i < PH; ++i) {
     const int sy = 2 * i + a - pad;
-    __global float* row = dst + i * Wq;
+    __global float* r0 = d0 + i * Wq;
+    __global float* r1 = d1 + i * Wq;
     if (sy < 0 || sy >= H) {
-      for (int j = 0; j < Wq; ++j) row[j] = 0.f;
+      for (int j = 0; j < Wq; ++j) r0[j] = 0.f, r1[j] = 0.f;
       continue;
     }
     __global const float* s = src + (long)sy * W;
-    for (int j = 0; j < Wq; ++j) {
-      const int sx = 2 * j + b - pad;
-      row[j] = sx >= 0 && sx < W ? s[sx] : 0.f;
+    int j = 0;
+    if (pad) r0[0] = 0.f, r1[0] = s[0], j = 1;  // column -1 is padding
+    // whole blocks: 16 outputs per phase from src[2j - pad .. 2j - pad + 31]
+    for (; j + 16 <= Wq && 2 * j - pad + 32 <= W; j += 16) {
+      const float16 u = vload16(0, s + 2 * j - pad), v = vload16(0, s + 2 * j - pad + 16);
+      vstore16((float16)(u.even, v.even), 0, r0 + j);
+      vstore16((float16)(u.odd, v.odd), 0, r1 + j);
+    }
+    for (; j < Wq; ++j) {
+      const int x0 = 2 * j - pad, x1 = x0 + 1;
+      r0[j] = x0 >= 0 && x0 < W ? s[x0] : 0.f;
+      r1[j] = x1 >= 0 && x1 < W ? s[x1] : 0.f;
     }
   }
-  for (int i = PH * Wq; i < PQ; ++i) dst[i] = 0.f;
+  for (int i = PH * Wq; i < PQ; ++i) d0[i] = 0.f, d1[i] = 0.f;
 }

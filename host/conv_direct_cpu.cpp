@@ -47,7 +47,7 @@ BufferPtr phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem 
   auto& rt = Runtime::get();
   const int PQ = phase_plane(OH, OW);
   BufferPtr xp = rt.alloc(size_t(planes) * 4 * PQ * sizeof(float));
-  launch(rt.kernel("conv_direct_cpu", "phase_split", options()), {size_t(planes), 4}, {1, 1}, H, W, pad, OH + 1, OW + 1,
+  launch(rt.kernel("conv_direct_cpu", "phase_split", options()), {size_t(planes), 2}, {1, 1}, H, W, pad, OH + 1, OW + 1,
          PQ, src, xp->mem());
   return xp;
 }
