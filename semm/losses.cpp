@@ -1,5 +1,6 @@
 #include "semm/losses.h"
 
+#include <functional>
 #include <stdexcept>
 
 #include "semm/expressions.h"
@@ -80,54 +81,135 @@ void finish(LossTerms& lt) {
 }
 }  // namespace
 
-LossTerms generator_losses(const Model& m, const TrainBatch& b, const std::vector<float>& random_age) {
+namespace {
+using Terms = std::map<std::string, Tensor>;
+
+// The generator objective as independent branches, each ending in its own loss terms: rec; mix;
+// mix_age + cyc (cyc re-encodes mix_age); mix_seg. z is E(X) (or leaves standing for it); after
+// each branch `done` receives that branch's terms. The decoder calls (and so the noise draws)
+// keep the order rec, mix, mix_age, cyc, mix_seg.
+// With `cut` set (branch by branch), mix_age is also cut from cyc: cut(cyc's terms, leaf) returns
+// their gradient at the leaf standing for mix_age, and done(mix_age's terms, {mix_age}, {that
+// gradient}) sends both back through mix_age's graph. Without it, done(terms, {}, {}) for all.
+using Done = std::function<void(Terms&, const std::vector<Tensor>&, const std::vector<Tensor>&)>;
+using Cut = std::function<Tensor(Terms&, const Tensor& leaf)>;
+void generator_branches(const Model& m, const TrainBatch& b, const std::vector<float>& random_age, const Latent& z,
+                        const Done& done, const Cut& cut = nullptr) {
   const int B = b.batch();
   if (B % 2 || int(random_age.size()) != B) throw std::invalid_argument("generator_losses: even batch and B ages");
   const Tensor& X = b.real;
   const Tensor& Y = b.real_swap;
   std::vector<float> L = b.label, L_half(L.begin(), L.begin() + (B / 2) * 30);
-  Tensor e29 = exp_tensor(L, B);
   std::vector<float> own_age;
   for (int r = 0; r < B; ++r) own_age.push_back(L[size_t(r) * 30 + 29]);
-
-  Latent z = m.encode(X);
-  Tensor rec = m.decode({first_half(z.sp), first_half(z.gl)});
-  Latent zm = m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, e29);
-  Tensor mix = m.decode(zm);
-  Latent za = m.transform_age(z, ages_tensor(random_age));
-  Tensor mix_age = m.decode(za);
-  Latent zc = m.transform_age(m.encode(mix_age), ages_tensor(own_age));
-  Tensor cyc = m.decode(zc);
-  Tensor X_mix = concat({ch(X, 0), swap_pairs(ch(X, 1))}, 1);
-  Tensor mix_seg = m.decode(m.encode(X_mix));
-
-  std::vector<float> L_age = with_ages(L, random_age);
-  DCall d_mix_age = run_d(m, mix_age, L_age, false);
-  DCall d_mix_seg = run_d(m, mix_seg, L, false);
-  DCall d_rec = run_d(m, rec, L_half, true);
-  DCall d_mix = run_d(m, mix, L, true);
-  DCall d_cyc = run_d(m, first_half(cyc), L_half, true);
   DCall d_real_half, d_real_swap;
   {
     NoGrad ng;  // real features are targets
     d_real_half = run_d(m, first_half(X), L_half, true);
     d_real_swap = run_d(m, Y, L, true);
   }
-  Tensor Xh = first_half(X);
+  const Tensor Xh = first_half(X);
+  {
+    Terms t;
+    Tensor rec = m.decode({first_half(z.sp), first_half(z.gl)});
+    DCall d_rec = run_d(m, rec, L_half, true);
+    t["G_L1"] = l1_loss(ch(rec, 0), ch(Xh, 0));
+    t["G_L1_dpmap"] = l1_loss(ch(rec, 1), ch(Xh, 1));
+    t["G_GAN_rec"] = scale(gan(d_rec, -1.f), 0.25f);
+    t["G_FM"] = scale(feature_matching(d_rec.feats, d_real_half.feats), 20.f);
+    done(t, {}, {});
+  }
+  {
+    Terms t;
+    Tensor mix = m.decode(m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B)));
+    DCall d_mix = run_d(m, mix, L, true);
+    t["G_L1_mix"] = l1_loss(ch(mix, 0), ch(Y, 0));
+    t["G_GAN_mix"] = scale(gan(d_mix, -1.f), 0.5f);
+    t["G_FM_mix"] = scale(feature_matching(d_mix.feats, d_real_swap.feats), 20.f);
+    done(t, {}, {});
+  }
+  {
+    Tensor mix_age = m.decode(m.transform_age(z, ages_tensor(random_age)));
+    Tensor ma = cut ? mix_age.detach().set_requires_grad() : mix_age;
+    Terms tc;
+    Tensor cyc = m.decode(m.transform_age(m.encode(ma), ages_tensor(own_age)));
+    DCall d_cyc = run_d(m, first_half(cyc), L_half, true);
+    tc["G_L1_cyc"] = l1_loss(ch(cyc, 0), ch(X, 0));
+    tc["G_L1_cyc_dpmap"] = l1_loss(ch(cyc, 1), ch(X, 1));
+    tc["G_FM_mix_age"] = scale(feature_matching(d_cyc.feats, d_real_half.feats), 20.f);
+    Tensor g_ma = cut ? cut(tc, ma) : Tensor();
+    if (!cut) done(tc, {}, {});
+    Terms ta;
+    DCall d_mix_age = run_d(m, mix_age, with_ages(L, random_age), false);
+    ta["G_GAN_mix_age"] = scale(gan(d_mix_age, -1.f), 0.5f);
+    if (cut) done(ta, {mix_age}, {g_ma});
+    else done(ta, {}, {});
+  }
+  {
+    Terms t;
+    Tensor X_mix = concat({ch(X, 0), swap_pairs(ch(X, 1))}, 1);
+    Tensor mix_seg = m.decode(m.encode(X_mix));
+    DCall d_mix_seg = run_d(m, mix_seg, L, false);
+    t["G_L1_seg"] = scale(l1_loss(ch(mix_seg, 0), ch(X_mix, 0)), 50.f);
+    t["G_GAN_mix_seg"] = scale(gan(d_mix_seg, -1.f), 0.5f);
+    done(t, {}, {});
+  }
+}
+
+Tensor sum_of_means(const Terms& t) {
+  Tensor s;
+  for (auto& [n, x] : t) s = s.defined() ? add(s, mean_all(x)) : mean_all(x);
+  return s;
+}
+}  // namespace
+
+LossTerms generator_losses(const Model& m, const TrainBatch& b, const std::vector<float>& random_age) {
   LossTerms lt;
-  lt.terms["G_L1"] = l1_loss(ch(rec, 0), ch(Xh, 0));
-  lt.terms["G_L1_dpmap"] = l1_loss(ch(rec, 1), ch(Xh, 1));
-  lt.terms["G_L1_mix"] = l1_loss(ch(mix, 0), ch(Y, 0));
-  lt.terms["G_L1_cyc"] = l1_loss(ch(cyc, 0), ch(X, 0));
-  lt.terms["G_L1_cyc_dpmap"] = l1_loss(ch(cyc, 1), ch(X, 1));
-  lt.terms["G_L1_seg"] = scale(l1_loss(ch(mix_seg, 0), ch(X_mix, 0)), 50.f);
-  lt.terms["G_GAN_rec"] = scale(gan(d_rec, -1.f), 0.25f);
-  lt.terms["G_GAN_mix"] = scale(gan(d_mix, -1.f), 0.5f);
-  lt.terms["G_GAN_mix_age"] = scale(gan(d_mix_age, -1.f), 0.5f);
-  lt.terms["G_GAN_mix_seg"] = scale(gan(d_mix_seg, -1.f), 0.5f);
-  lt.terms["G_FM"] = scale(feature_matching(d_rec.feats, d_real_half.feats), 20.f);
-  lt.terms["G_FM_mix"] = scale(feature_matching(d_mix.feats, d_real_swap.feats), 20.f);
-  lt.terms["G_FM_mix_age"] = scale(feature_matching(d_cyc.feats, d_real_half.feats), 20.f);
+  generator_branches(m, b, random_age, m.encode(b.real), [&](Terms& t, const std::vector<Tensor>&, const std::vector<Tensor>&) {
+    for (auto& [n, x] : t) lt.terms[n] = x;
+  });
+  finish(lt);
+  return lt;
+}
+
+LossTerms generator_gradients(const Model& m, const TrainBatch& b, const std::vector<float>& random_age,
+                              const std::vector<Tensor>& params, std::vector<Tensor>& grads) {
+  Latent z = m.encode(b.real);
+  Latent zl{z.sp.detach().set_requires_grad(), z.gl.detach().set_requires_grad()};
+  std::vector<Tensor> inputs = params;
+  inputs.push_back(zl.sp), inputs.push_back(zl.gl);
+  std::vector<Tensor> acc(inputs.size());
+  auto add_into = [](std::vector<Tensor>& into, const std::vector<Tensor>& g) {
+    for (size_t i = 0; i < g.size(); ++i) into[i] = into[i].defined() ? add(into[i], g[i].detach()) : g[i].detach();
+  };
+  LossTerms lt;
+  auto keep = [&](const Terms& t) {
+    for (auto& [n, x] : t) lt.terms[n] = x.detach();
+  };
+  Done done = [&](Terms& t, const std::vector<Tensor>& outs, const std::vector<Tensor>& gouts) {
+    std::vector<Tensor> o = {sum_of_means(t)}, go = {Tensor::full({1}, 1.f)};
+    o.insert(o.end(), outs.begin(), outs.end());
+    go.insert(go.end(), gouts.begin(), gouts.end());
+    add_into(acc, grad(o, inputs, go));  // this (part of a) branch's graph is released after this
+    keep(t);
+  };
+  Cut cut = [&](Terms& t, const Tensor& leaf) {
+    std::vector<Tensor> in = inputs;
+    in.push_back(leaf);
+    std::vector<Tensor> g = grad({sum_of_means(t)}, in);
+    Tensor at_leaf = g.back().detach();
+    g.pop_back();
+    add_into(acc, g);
+    keep(t);
+    return at_leaf;
+  };
+  generator_branches(m, b, random_age, zl, done, cut);
+  // E's share: the accumulated gradients at its outputs, back through the kept encoder graph
+  const size_t P = params.size();
+  std::vector<Tensor> ge = grad({z.sp, z.gl}, params, {acc[P], acc[P + 1]});
+  acc.resize(P);
+  add_into(acc, ge);
+  grads = acc;
   finish(lt);
   return lt;
 }

@@ -32,6 +32,13 @@ HeadIndex head_index(const SemmConfig& c, const std::vector<float>& label, int r
 // Generator step graph (E, G, TExp, TAge trainable; D frozen but differentiated through).
 // random_age: the U(0,1) target ages (B values) drawn for this step.
 LossTerms generator_losses(const Model& m, const TrainBatch& b, const std::vector<float>& random_age);
+// The same step's gradients w.r.t. params (any subset of E, G, TExp, TAge), computed branch by
+// branch (rec; mix; mix_age + cyc; mix_seg) so that only one branch's graph is alive at a time:
+// the branches' gradients at E(X) are accumulated and sent back through E once. Returns the
+// terms (detached) and fills grads (one per param); mathematically equal to
+// grad(generator_losses(...).total, params).
+LossTerms generator_gradients(const Model& m, const TrainBatch& b, const std::vector<float>& random_age,
+                              const std::vector<Tensor>& params, std::vector<Tensor>& grads);
 // Discriminator step graph on detached fakes.
 LossTerms discriminator_losses(const Model& m, const TrainBatch& b, const std::vector<float>& random_age);
 // Lazy R1: per-sample 5 * ||d(0.5 * sum(De + Da)) / dx||^2 (B values), through double backward.

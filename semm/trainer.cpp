@@ -65,9 +65,8 @@ void Trainer::run_chunks(const std::vector<TrainBatch>& chunks, Adam& opt, const
     if (draw_ages) a.assign(ages.begin() + row0, ages.begin() + row0 + chunks[k].batch());
     m_.use_random_noise(&noise_rng_[size_t(c)]);
     std::map<std::string, float> v;
-    Tensor total = loss(chunks[k], a, v);
+    auto g = loss(chunks[k], a, v);
     for (auto& [n, x] : v) values[n] += w * x;
-    auto g = grad({total}, params);
     for (size_t i = 0; i < params.size(); ++i) {
       Tensor gi = w == 1.f ? g[i].detach() : scale(g[i].detach(), w);
       acc[i] = acc[i].defined() ? add(acc[i], gi) : gi;
@@ -113,7 +112,7 @@ StepReport Trainer::step(const std::vector<TrainBatch>& chunks) {
     run_chunks(chunks, opt_d_, d_params_, true, [&](const TrainBatch& b, const std::vector<float>& a, auto& v) {
       LossTerms lt = discriminator_losses(m_, b, a);
       v = lt.values();
-      return lt.total;
+      return grad({lt.total}, d_params_);
     }, r);
     ++d_steps_;
     if (d_steps_ % opt_.r1_every == 0) {  // lazy R1 after the normal D update (§8.5)
@@ -123,7 +122,7 @@ StepReport Trainer::step(const std::vector<TrainBatch>& chunks) {
         Tensor loss = scale(mean_all(p), opt_.r1_weight);
         auto h = concat({mean_all(p.detach()), loss.detach()}, 0).to_host();
         v["D_R1"] = h[0], v["r1_total"] = h[1];
-        return loss;
+        return grad({loss}, d_params_);
       }, r1);
       for (auto& [k, x] : r1.losses) r.losses[k] = x;
       r.grad_sq += r1.grad_sq;
@@ -132,9 +131,10 @@ StepReport Trainer::step(const std::vector<TrainBatch>& chunks) {
   } else {
     r.generator = true;
     run_chunks(chunks, opt_g_, g_params_, true, [&](const TrainBatch& b, const std::vector<float>& a, auto& v) {
-      LossTerms lt = generator_losses(m_, b, a);
+      std::vector<Tensor> g;  // branch by branch: one branch's activations alive at a time
+      LossTerms lt = generator_gradients(m_, b, a, g_params_, g);
       v = lt.values();
-      return lt.total;
+      return g;
     }, r);
   }
   ++calls_;

@@ -66,7 +66,9 @@ class Trainer {
   const std::vector<std::string>& g_names() const { return g_names_; }
 
  private:
-  using ChunkLoss = std::function<Tensor(const TrainBatch&, const std::vector<float>& ages, std::map<std::string, float>&)>;
+  // One chunk's gradients w.r.t. the step's parameters (its loss values into the map).
+  using ChunkLoss =
+      std::function<std::vector<Tensor>(const TrainBatch&, const std::vector<float>& ages, std::map<std::string, float>&)>;
   // Runs `loss` on every local chunk, sums the weighted gradients (and over ranks), applies them.
   void run_chunks(const std::vector<TrainBatch>& chunks, Adam& opt, const std::vector<Tensor>& params, bool draw_ages,
                   const ChunkLoss& loss, StepReport& r);

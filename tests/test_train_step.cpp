@@ -10,6 +10,7 @@
 
 #include "host/optim.h"
 #include "semm/fixture.h"
+#include "semm/expressions.h"
 #include "semm/losses.h"
 #include "test_util.h"
 
@@ -83,6 +84,13 @@ TEST_CASE("generator step: losses, gradients and Adam update equal the original'
   for (size_t i = 0; i < params.size(); ++i)
     w.check("grad/" + names[i], grads[i].to_host(), fx.host("train_G/grad/" + names[i]), 1e-3,
             floor.count(names[i]) ? floor[names[i]] : 0.0);
+  // the trainer's branch-by-branch gradients (one branch's graph alive at a time) match as well
+  std::vector<Tensor> gb;
+  generator_gradients(m, b, fx.host("train_G/random_age"), params, gb);
+  REQUIRE(gb.size() == params.size());
+  for (size_t i = 0; i < params.size(); ++i)
+    w.check("branchwise grad/" + names[i], gb[i].to_host(), fx.host("train_G/grad/" + names[i]), 1e-3,
+            floor.count(names[i]) ? floor[names[i]] : 0.0);
   // one Adam step from zero state (the original's optimizer_G: E + G + TExp; T_age frozen)
   Adam opt;
   std::vector<Tensor> group;
@@ -135,4 +143,43 @@ TEST_CASE("discriminator step and exact lazy R1 equal the original's") {
   }
   CHECK(compared > 0);
   std::printf("discriminator step + R1: worst %s at %.3f x tolerance\n", w.name.c_str(), w.e);
+}
+
+// Runs anywhere (no ../shared): the branch-by-branch gradients equal the gradients of the whole
+// objective at once, on the tiny configuration with random weights, a random batch and fixed noise.
+TEST_CASE("generator gradients branch by branch equal the whole objective's") {
+  Model m(SemmConfig::tiny(), 5);
+  m.set_fixed_noise(11);
+  for (auto& [n, t] : m.params())  // non-zero noise strengths so every branch's noise path counts
+    if (n.find("noise.weight") != std::string::npos) t.copy_from_host(std::vector<float>{0.05f}.data());
+  Rng rng(21);
+  const int B = 4;
+  std::vector<float> label;
+  for (int r = 0; r < B; ++r) {
+    auto w = expression_weights29(3 * r);  // D's expression heads need one of the 20 key rows
+    label.insert(label.end(), w.begin(), w.end());
+    label.push_back(0.2f + 0.15f * float(r));
+  }
+  auto img = [&] { return rng.normal({B, 2, 256, 256}, 0.f, 0.05f); };
+  TrainBatch b{img(), img(), label};
+  std::vector<float> ages = {0.1f, 0.9f, 0.4f, 0.6f};
+  std::vector<Tensor> params;
+  for (auto& s : param_specs(m.config()))
+    if (s.name[0] != 'D') params.push_back(m.params().at(s.name));
+  LossTerms whole = generator_losses(m, b, ages);
+  auto want = grad({whole.total}, params);
+  std::vector<Tensor> got;
+  LossTerms parts = generator_gradients(m, b, ages, params, got);
+  CHECK(parts.total.to_host()[0] == doctest::Approx(whole.total.to_host()[0]).epsilon(1e-6));
+  REQUIRE(got.size() == want.size());
+  double worst = 0;
+  for (size_t i = 0; i < want.size(); ++i) {
+    auto g = got[i].to_host(), r = want[i].to_host();
+    double mx = 0, d = 0;
+    for (size_t j = 0; j < r.size(); ++j) mx = std::max(mx, double(std::fabs(r[j]))), d = std::max(d, double(std::fabs(g[j] - r[j])));
+    worst = std::max(worst, d / (mx + 1e-12));
+  }
+  std::printf("branch-by-branch vs whole objective: worst relative gradient difference %.2e over %zu tensors\n", worst,
+              want.size());
+  CHECK(worst < 1e-4);
 }
