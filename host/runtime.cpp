@@ -293,7 +293,7 @@ Buffer::~Buffer() {
 static size_t size_class(size_t bytes) {
   if (bytes <= 4096) return 4096;
   size_t c = 4096;
-  while (c < bytes) c = c + std::max<size_t>(c / 4, 4096);
+  while (c < bytes) c = c + std::max<size_t>(c / 8, 4096);
   return c;
 }
 
