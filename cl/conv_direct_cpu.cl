@@ -29,13 +29,18 @@
 //   -DS2:    stride 2, xp[n][c] holds the four phases xp_ab[i][j] = x[2i+a-pad][2j+b-pad] of the
 //            plane, each (H+1) x Wp with Wp = W + 1, phase stride PQ = XS / 4: tap (ky, kx)
 //            reads phase (ky & 1, kx & 1) shifted by (ky >> 1, kx >> 1).
+// (As a row part and a column part: the stride-1 build then compiles to the plain row-pointer
+// loop; one sum TAP = ROWOFF + COLOFF measured 25 % slower there.)
 #if defined(S2)
 #define WPAD 1
-#define TAP(ky, kx) ((((ky)&1) * 2 + ((kx)&1)) * PQ + ((ky) >> 1) * Wp + ((kx) >> 1))
+#define ROWOFF(ky) (((ky)&1) * 2 * PQ + ((ky) >> 1) * Wp)
+#define COLOFF(kx) (((kx)&1) * PQ + ((kx) >> 1))
 #else
 #define WPAD 2
-#define TAP(ky, kx) ((ky)*Wp + (kx))
+#define ROWOFF(ky) ((ky)*Wp)
+#define COLOFF(kx) (kx)
 #endif
+#define TAP(ky, kx) (ROWOFF(ky) + COLOFF(kx))
 
 // dst[plane][(y + oy) * dstride + x + ox] = src[plane][y][x]; every other element of the
 // dst plane (plane stride PS) is zero. One work-item per plane.
@@ -71,9 +76,10 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
   for (int ci = 0; ci < INC; ++ci) {                                                \
     const long wo = (long)ci * cs;                                                  \
     _Pragma("unroll") for (int ky = 0; ky < 3; ++ky) {                              \
+      __global const float* xr = xs + ROWOFF(ky);                                   \
       _Pragma("unroll") for (int kx = 0; kx < 3; ++kx) {                            \
         float16 xv[VN];                                                             \
-        _Pragma("unroll") for (int v = 0; v < VN; ++v) xv[v] = vload16(0, xs + TAP(ky, kx) + 16 * v); \
+        _Pragma("unroll") for (int v = 0; v < VN; ++v) xv[v] = vload16(0, xr + COLOFF(kx) + 16 * v); \
         _Pragma("unroll") for (int r = 0; r < RO; ++r) {                            \
           const float16 wv = (float16)(wr[r][wo + TOFF(ky * 3 + kx)]);              \
           _Pragma("unroll") for (int v = 0; v < VN; ++v) acc[r][v] = fma(wv, xv[v], acc[r][v]); \
@@ -95,8 +101,10 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
   if (ob * RO >= OUTC) return;
   const int seg = get_global_id(1) % nseg;
   const int n = get_global_id(1) / nseg;
-  const int Wp = W + WPAD, PQ = XS / 4;
-  (void)PQ;
+  const int Wp = W + WPAD;
+#ifdef S2
+  const int PQ = XS / 4;  // phase stride (ROWOFF / COLOFF)
+#endif
   const int p0 = rowmode ? (seg / nsegrow) * Wp + (seg % nsegrow) * SEG : seg * SEG;
   __global const float* xs = xp + (long)n * INC * XS + p0;
   __global const float* wr[RO];
@@ -180,8 +188,10 @@ void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch,
   const int ng = chunk / pchunks, pc = chunk - ng * pchunks;
   const int n0 = ng * ipc, n1 = min(N, n0 + ipc);
   const int q0 = pc * pch, q1 = min(Lp, q0 + pch);
-  const int Wp = W + WPAD, PQ = XS / 4;
-  (void)PQ;
+  const int Wp = W + WPAD;
+#ifdef S2
+  const int PQ = XS / 4;
+#endif
   const int o0 = obk * RW;
   int orow[RW];
 #pragma unroll
