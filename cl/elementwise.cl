@@ -36,7 +36,7 @@ __kernel void unary(int op, long n, int chunk, __global const float* x, __global
   }
 }
 
-enum { B_ADD = 0, B_SUB, B_MUL, B_DIV, B_LRELU_GRAD };
+enum { B_ADD = 0, B_SUB, B_MUL, B_DIV, B_LRELU_GRAD, B_AXPBY };
 
 inline float binary_op(int op, float x, float y, float a, float b) {
   switch (op) {
@@ -44,6 +44,7 @@ inline float binary_op(int op, float x, float y, float a, float b) {
     case B_SUB: return x - y;
     case B_MUL: return x * y;
     case B_DIV: return x / y;
+    case B_AXPBY: return a * x + b * y;
     default: return y > 0.f ? x * a : x * b;  // leaky-ReLU backward: x = upstream grad, y = forward output
   }
 }
@@ -97,6 +98,7 @@ __kernel void binary_planes(int op, long planes, int chunk, int C, int S,
         case B_ADD: for (int s = 0; s < S; ++s) o[s] = xp[s] + yp[s]; break;
         case B_SUB: for (int s = 0; s < S; ++s) o[s] = xp[s] - yp[s]; break;
         case B_MUL: for (int s = 0; s < S; ++s) o[s] = xp[s] * yp[s]; break;
+        case B_AXPBY: for (int s = 0; s < S; ++s) o[s] = a * xp[s] + b * yp[s]; break;
         default: for (int s = 0; s < S; ++s) o[s] = binary_op(op, xp[s], yp[s], a, b);
       }
     } else if (xs) {

@@ -11,6 +11,8 @@ namespace semm::ops {
 
 // ---- elementwise (broadcasting over N, C and S = H*W: a size-1 axis broadcasts) -------------
 Tensor add(const Tensor& a, const Tensor& b);
+// alpha * a + beta * b in one pass (e.g. a residual sum scaled by 1/sqrt(2)).
+Tensor lincomb(const Tensor& a, const Tensor& b, float alpha, float beta);
 Tensor sub(const Tensor& a, const Tensor& b);
 Tensor mul(const Tensor& a, const Tensor& b);
 Tensor div(const Tensor& a, const Tensor& b);

@@ -10,7 +10,7 @@ namespace semm::ops {
 namespace {
 enum Unary { U_AFFINE = 0, U_CLAMP, U_SQRT, U_RSQRT, U_SQUARE, U_ABS, U_SOFTPLUS, U_SIGMOID, U_SIGN, U_INRANGE, U_EXP,
              U_LOG, U_FILL };
-enum Binary { B_ADD = 0, B_SUB, B_MUL, B_DIV, B_LRELU_GRAD };
+enum Binary { B_ADD = 0, B_SUB, B_MUL, B_DIV, B_LRELU_GRAD, B_AXPBY };
 
 // (N, C, S) view of a rank-1..4 shape: trailing axes padded with 1, S = d2 * d3.
 struct NCS {
@@ -110,6 +110,17 @@ void fill_raw(const Tensor& y, float v) { unary_raw(U_FILL, y, y, v, 0.f); }
 }  // namespace detail
 
 using detail::unary_new;
+
+Tensor lincomb(const Tensor& a, const Tensor& b, float alpha, float beta) {
+  Tensor out = Tensor::empty(broadcast_shape(a.shape(), b.shape(), "lincomb"));
+  binary_raw(B_AXPBY, a, b, out, alpha, beta);
+  Shape sa = a.shape(), sb = b.shape();
+  return record(out, "lincomb", {a, b}, [sa, sb, alpha, beta](const Tensor& g, const std::vector<bool>& need) {
+    Tensor ga = need[0] || alpha == beta ? scale(g, alpha) : Tensor();
+    Tensor gb = alpha == beta ? ga : need[1] ? scale(g, beta) : Tensor();
+    return std::vector<Tensor>{need[0] ? sum_to(ga, sa) : Tensor(), need[1] ? sum_to(gb, sb) : Tensor()};
+  });
+}
 
 Tensor add(const Tensor& a, const Tensor& b) {
   Tensor out = binary_new(B_ADD, a, b, "add");

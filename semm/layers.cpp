@@ -82,7 +82,7 @@ Tensor resblock(const Params& p, const Tensor& x, const std::vector<float>& blur
   ConvLayerCfg sk;
   sk.k = 1, sk.downsample = true, sk.blur_kernel = blur_kernel, sk.activate = false, sk.bias = false;  // zero pad
   Tensor res = conv_layer(p.sub("conv2"), conv_layer(p.sub("conv1"), x, c1), c2);
-  return scale(add(res, conv_layer(p.sub("skip"), x, sk)), kInvSqrt2);
+  return lincomb(res, conv_layer(p.sub("skip"), x, sk), kInvSqrt2, kInvSqrt2);
 }
 
 Tensor modulated_conv(const Params& p, const Tensor& x, const Tensor& style, bool demodulate, bool upsample) {
@@ -136,7 +136,7 @@ Tensor resolution_preserving_resblock(const Params& p, const Tensor& x, const Te
     skip = conv_layer(p.sub("skip"), x, c);
   }
   Tensor res = styled_conv(p.sub("conv2"), styled_conv(p.sub("conv1"), x, style, n1, false), style, n2, false);
-  return scale(add(skip, res), kInvSqrt2);
+  return lincomb(skip, res, kInvSqrt2, kInvSqrt2);
 }
 
 Tensor upsampling_resblock(const Params& p, const Tensor& x, const Tensor& style, const Tensor& n1, const Tensor& n2) {
@@ -148,7 +148,7 @@ Tensor upsampling_resblock(const Params& p, const Tensor& x, const Tensor& style
   }
   skip = upsample_bilinear2x(skip);
   Tensor res = styled_conv(p.sub("conv2"), styled_conv(p.sub("conv1"), x, style, n1, true), style, n2, false);
-  return scale(add(skip, res), kInvSqrt2);
+  return lincomb(skip, res, kInvSqrt2, kInvSqrt2);
 }
 
 Tensor mapping_network(const Params& p, const Tensor& z, const Tensor& cond, int num_layers, float lr_mul) {

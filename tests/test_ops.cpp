@@ -33,6 +33,11 @@ std::vector<OpCase> table() {
   // elementwise with broadcasting over N, C and S
   t.push_back({"add_bcast_c", {{2, 3, 5, 7}, {1, 3, 1, 1}}, [](const V& x) { return ops::add(x[0], x[1]); },
                [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a + b; }); }});
+  OpCase lc{"lincomb_bcast_c", {{2, 3, 17, 5}, {1, 3, 1, 1}}, [](const V& x) { return ops::lincomb(x[0], x[1], 0.7f, -1.3f); },
+            [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return 0.7 * a - 1.3 * b; }); }};
+  t.push_back(lc);
+  t.push_back({"lincomb_equal", {{2, 3, 31}, {2, 3, 31}}, [](const V& x) { return ops::lincomb(x[0], x[1], 0.5f, 0.5f); },
+               [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return 0.5 * (a + b); }); }});
   t.push_back({"sub_bcast_n", {{3, 17}, {1, 17}}, [](const V& x) { return ops::sub(x[0], x[1]); },
                [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a - b; }); }});
   OpCase mul{"mul_bcast_s", {{2, 3, 4, 4}, {2, 3, 1, 1}}, [](const V& x) { return ops::mul(x[0], x[1]); },
