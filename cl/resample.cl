@@ -203,6 +203,34 @@ __kernel void fir_rows(long rows, int chunk, __global const float* x, int H, int
   }
 }
 
+// upfirdn2d with up == 2, down == 1 (e.g. the adjoint of a blur with down == 2): the
+// zero-inserted input xu[2i] = x[i] is never built; each tap reads only the rows / columns of its
+// parity (output ox takes x[(ox + kx - px0) / 2] when that index is even). kk as in fir_rows.
+__kernel void fir_up2_rows(long rows, int chunk, __global const float* x, int H, int W, __global const float* kk, int kh,
+                           int kw, int px0, int py0, int OH, int OW, __global float* y) {
+  long r0 = (long)get_global_id(0) * chunk;
+  long r1 = min(r0 + chunk, rows);
+  for (long r = r0; r < r1; ++r) {
+    long plane = r / OH;
+    int oy = (int)(r % OH);
+    __global float* yr = y + r * OW;
+    for (int ox = 0; ox < OW; ++ox) yr[ox] = 0.f;
+    for (int ky = 0; ky < kh; ++ky) {
+      int t = oy + ky - py0;
+      if (t < 0 || (t & 1) || (t >> 1) >= H) continue;
+      __global const float* xr = x + (plane * H + (t >> 1)) * W;
+      for (int kx = 0; kx < kw; ++kx) {
+        float w = kk[ky * kw + kx];
+        int off = kx - px0;
+        int lo = max(0, -off);
+        if ((lo + off) & 1) ++lo;
+        int hi = min(OW - 1, 2 * (W - 1) - off);
+        for (int ox = lo; ox <= hi; ox += 2) yr[ox] += w * xr[(ox + off) >> 1];
+      }
+    }
+  }
+}
+
 __kernel void bilinear2x_rows(long rows, int chunk, __global const float* x, int H, int W, __global float* y) {
   long r0 = (long)get_global_id(0) * chunk;
   long r1 = min(r0 + chunk, rows);

@@ -46,11 +46,11 @@ Tensor equal_conv2d(const Params& p, const Tensor& x, int stride, int pad) {
 
 Tensor fused_lrelu(const Params& p, const Tensor& x) { return bias_lrelu(x, p["bias"]); }
 
-Tensor blur(const Tensor& x, const std::vector<float>& k1d, int p0, int p1, float up_factor, bool reflect) {
+Tensor blur(const Tensor& x, const std::vector<float>& k1d, int p0, int p1, float up_factor, bool reflect, int down) {
   int n = int(k1d.size());
   auto k = make_blur_kernel(k1d, up_factor * up_factor);
-  if (reflect) return upfirdn2d(pad_reflect(x, p0, p1, p0, p1), k, n, n, 1, 1, 0, 0, 0, 0);
-  return upfirdn2d(x, k, n, n, 1, 1, p0, p1, p0, p1);
+  if (reflect) return upfirdn2d(pad_reflect(x, p0, p1, p0, p1), k, n, n, 1, down, 0, 0, 0, 0);
+  return upfirdn2d(x, k, n, n, 1, down, p0, p1, p0, p1);
 }
 
 Tensor conv_layer(const Params& p, const Tensor& x, const ConvLayerCfg& c) {
@@ -58,8 +58,14 @@ Tensor conv_layer(const Params& p, const Tensor& x, const ConvLayerCfg& c) {
   int stride = 1, pad = 0;
   if (c.downsample) {
     int pp = c.pad >= 0 ? c.pad : int(c.blur_kernel.size()) - 2 + (c.k - 1);
-    h = blur(h, c.blur_kernel, (pp + 1) / 2, pp / 2, 1.f, c.reflect);
-    stride = 2;
+    if (c.k == 1) {
+      // a 1x1 stride-2 convolution reads every other blurred pixel: blur with down = 2 gives
+      // exactly those (a quarter of the work), then the convolution is pointwise
+      h = blur(h, c.blur_kernel, (pp + 1) / 2, pp / 2, 1.f, c.reflect, 2);
+    } else {
+      h = blur(h, c.blur_kernel, (pp + 1) / 2, pp / 2, 1.f, c.reflect);
+      stride = 2;
+    }
   } else {
     int padding = c.pad >= 0 ? c.pad : c.k / 2;
     if (c.reflect && padding > 0) h = pad_reflect(h, padding, padding, padding, padding);

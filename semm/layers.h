@@ -37,7 +37,9 @@ namespace layers {
 Tensor equal_linear(const Params& p, const Tensor& x, float lr_mul = 1.f, bool activate = false);
 Tensor equal_conv2d(const Params& p, const Tensor& x, int stride, int pad);
 Tensor fused_lrelu(const Params& p, const Tensor& x);
-Tensor blur(const Tensor& x, const std::vector<float>& k1d, int p0, int p1, float up_factor = 1.f, bool reflect = false);
+// down = 2 keeps every other output (what a following stride-2 1x1 convolution reads).
+Tensor blur(const Tensor& x, const std::vector<float>& k1d, int p0, int p1, float up_factor = 1.f, bool reflect = false,
+            int down = 1);
 
 struct ConvLayerCfg {
   int k = 3;

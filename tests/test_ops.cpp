@@ -178,7 +178,8 @@ std::vector<OpCase> table() {
     int up, down, p0, p1, h;
   };
   for (US q : {US{{1, 3, 3, 1}, 1, 1, 1, 2, 1, 5}, US{{1, 2, 1}, 1, 2, 2, 1, 2, 7}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 1, 3},
-               US{{1, 3, 3, 1}, 1, 1, 2, 2, 2, 17}, US{{1, 3, 3, 1}, 1, 1, 1, -1, 1, 6}}) {
+               US{{1, 3, 3, 1}, 1, 1, 2, 2, 2, 17}, US{{1, 3, 3, 1}, 1, 1, 1, -1, 1, 6},
+               US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 17}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 2, 31}}) {  // blur + down 2; its adjoint
     auto k = blur_kernel(q.k1, q.gain);
     int kk = int(q.k1.size());
     std::string nm = "upfirdn2d_k" + std::to_string(kk) + "_up" + std::to_string(q.up) + "_down" +
