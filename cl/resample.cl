@@ -173,9 +173,11 @@ __kernel void transpose01(long total, int chunk, __global const float* x, int A,
 
 inline int ceil_div_pos(int a, int b) { return a <= 0 ? 0 : (a + b - 1) / b; }
 
-// upfirdn2d with up == 1; kk holds the taps in correlation order (the host flips for convolution).
+// upfirdn2d with up == 1 (any down), or up == 2 with down == 1 (e.g. the adjoint of a blur with
+// down == 2: the zero-inserted input xu[2i] = x[i] is never built; each tap reads only the rows /
+// columns of its parity). kk holds the taps in correlation order (the host flips for convolution).
 __kernel void fir_rows(long rows, int chunk, __global const float* x, int H, int W, __global const float* kk, int kh,
-                       int kw, int down, int px0, int py0, int OH, int OW, __global float* y) {
+                       int kw, int up, int down, int px0, int py0, int OH, int OW, __global float* y) {
   long r0 = (long)get_global_id(0) * chunk;
   long r1 = min(r0 + chunk, rows);
   for (long r = r0; r < r1; ++r) {
@@ -184,48 +186,29 @@ __kernel void fir_rows(long rows, int chunk, __global const float* x, int H, int
     __global float* yr = y + r * OW;
     for (int ox = 0; ox < OW; ++ox) yr[ox] = 0.f;
     for (int ky = 0; ky < kh; ++ky) {
-      int iy = oy * down + ky - py0;
-      if (iy < 0 || iy >= H) continue;
+      int t = oy * down + ky - py0;  // row of the (zero-inserted when up == 2) input
+      if (t < 0 || (up == 2 && (t & 1))) continue;
+      int iy = up == 2 ? t >> 1 : t;
+      if (iy >= H) continue;
       __global const float* xr = x + (plane * H + iy) * W;
       for (int kx = 0; kx < kw; ++kx) {
         float w = kk[ky * kw + kx];
+        int off = kx - px0;
+        if (up == 2) {  // output ox takes x[(ox + off) / 2] when ox + off is even
+          int lo = max(0, -off);
+          if ((lo + off) & 1) ++lo;
+          int hi = min(OW - 1, 2 * (W - 1) - off);
+          for (int ox = lo; ox <= hi; ox += 2) yr[ox] += w * xr[(ox + off) >> 1];
+          continue;
+        }
         int lo = ceil_div_pos(px0 - kx, down);
         int hiv = W - 1 + px0 - kx;
         if (hiv < 0) continue;
         int hi = min(OW - 1, hiv / down);
-        int off = kx - px0;
         if (down == 1)
           for (int ox = lo; ox <= hi; ++ox) yr[ox] += w * xr[ox + off];
         else
           for (int ox = lo; ox <= hi; ++ox) yr[ox] += w * xr[ox * down + off];
-      }
-    }
-  }
-}
-
-// upfirdn2d with up == 2, down == 1 (e.g. the adjoint of a blur with down == 2): the
-// zero-inserted input xu[2i] = x[i] is never built; each tap reads only the rows / columns of its
-// parity (output ox takes x[(ox + kx - px0) / 2] when that index is even). kk as in fir_rows.
-__kernel void fir_up2_rows(long rows, int chunk, __global const float* x, int H, int W, __global const float* kk, int kh,
-                           int kw, int px0, int py0, int OH, int OW, __global float* y) {
-  long r0 = (long)get_global_id(0) * chunk;
-  long r1 = min(r0 + chunk, rows);
-  for (long r = r0; r < r1; ++r) {
-    long plane = r / OH;
-    int oy = (int)(r % OH);
-    __global float* yr = y + r * OW;
-    for (int ox = 0; ox < OW; ++ox) yr[ox] = 0.f;
-    for (int ky = 0; ky < kh; ++ky) {
-      int t = oy + ky - py0;
-      if (t < 0 || (t & 1) || (t >> 1) >= H) continue;
-      __global const float* xr = x + (plane * H + (t >> 1)) * W;
-      for (int kx = 0; kx < kw; ++kx) {
-        float w = kk[ky * kw + kx];
-        int off = kx - px0;
-        int lo = max(0, -off);
-        if ((lo + off) & 1) ++lo;
-        int hi = min(OW - 1, 2 * (W - 1) - off);
-        for (int ox = lo; ox <= hi; ox += 2) yr[ox] += w * xr[(ox + off) >> 1];
       }
     }
   }

@@ -37,20 +37,13 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
   int OH = (H * up + py0 + py1 - kh) / down + 1, OW = (W * up + px0 + px1 - kw) / down + 1;
   if (OH <= 0 || OW <= 0) throw std::invalid_argument("upfirdn2d: empty output for input " + shape_str(x.shape()));
   Tensor y = Tensor::empty({x.dim(0), x.dim(1), OH, OW});
-  if (cpu_rows() && up == 1) {
+  if (cpu_rows() && (up == 1 || (up == 2 && down == 1))) {
     std::vector<float> kk = k;  // correlation-order taps
     if (!corr) std::reverse(kk.begin(), kk.end());
     long rows = long(x.dim(0) * x.dim(1)) * OH;
-    size_t chunk = rows_per_item(rows, long(OW) * kh * kw);
+    size_t chunk = rows_per_item(rows, long(OW) * kh * kw / (up * up));
     launch(Runtime::get().kernel("resample", "fir_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk),
-           x.mem(), H, W, taps_on_device(kk).mem(), kh, kw, down, px0, py0, OH, OW, y.mem());
-  } else if (cpu_rows() && up == 2 && down == 1) {
-    std::vector<float> kk = k;
-    if (!corr) std::reverse(kk.begin(), kk.end());
-    long rows = long(x.dim(0) * x.dim(1)) * OH;
-    size_t chunk = rows_per_item(rows, long(OW) * kh * kw / 4);
-    launch(Runtime::get().kernel("resample", "fir_up2_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows,
-           int(chunk), x.mem(), H, W, taps_on_device(kk).mem(), kh, kw, px0, py0, OH, OW, y.mem());
+           x.mem(), H, W, taps_on_device(kk).mem(), kh, kw, up, down, px0, py0, OH, OW, y.mem());
   } else {
     long total = long(y.numel());
     auto [global, local, chunk] = elementwise_launch(total);
