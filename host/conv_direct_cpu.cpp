@@ -1,6 +1,6 @@
-// CPU-shaped direct 3x3 stride-1 convolutions with zero pad 1 or 0 (kernels: cl/conv_direct_cpu.cl; one build,
-// -DRO -DVN, work-group size 1 everywhere). Every other case returns false and the caller falls
-// back to im2col + GEMM. Nothing here waits: scratch buffers stay referenced until their
+// CPU-shaped direct 3x3 convolutions, stride 1 (zero pad 1 or 0) and stride 2 for the forward and
+// weight gradient (kernels: cl/conv_direct_cpu.cl; builds -DRO -DVN and -DS2, work-group size 1).
+// Every other case returns false and the caller falls back to im2col + GEMM. Nothing here waits: scratch buffers stay referenced until their
 // kernels are enqueued (the queue is in order).
 #include <algorithm>
 #include <string>
@@ -31,15 +31,12 @@ const std::string& options_s2() {
 }
 
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
-// 3x3 stride 1 with zero padding 1 ("same") or 0 ("valid", e.g. after an explicit reflection pad).
-bool is_direct_3x3(const ConvDesc& d) {
-  return d.kh == 3 && d.kw == 3 && d.stride == 1 && (d.pad == 0 || d.pad == 1) && d.N > 0 && d.C > 0 && d.O > 0 &&
+// 3x3 with the given stride and zero padding 1 or 0 (e.g. after an explicit reflection pad or blur).
+bool is_direct_3x3(const ConvDesc& d, int stride = 1) {
+  return d.kh == 3 && d.kw == 3 && d.stride == stride && (d.pad == 0 || d.pad == 1) && d.N > 0 && d.C > 0 && d.O > 0 &&
          d.OH > 0 && d.OW > 0;
 }
-bool is_direct_3x3_s2(const ConvDesc& d) {
-  return d.kh == 3 && d.kw == 3 && d.stride == 2 && (d.pad == 0 || d.pad == 1) && d.N > 0 && d.C > 0 && d.O > 0 &&
-         d.OH > 0 && d.OW > 0;
-}
+bool is_direct_3x3_s2(const ConvDesc& d) { return is_direct_3x3(d, 2); }
 // Stride 2: phase stride of the phase-split copy for an OH x OW output ((OH+1) x (OW+1) per
 // phase plus slack for the over-reads), and the copy itself (4 phases per plane).
 int phase_plane(int OH, int OW) { return int(round_up(size_t(OH + 1) * (OW + 1) + kSEG + 16, 16)); }
