@@ -1,7 +1,7 @@
 // CPU-shaped direct 3x3 convolutions, stride 1 (zero pad 1 or 0) and stride 2 for the forward and
 // weight gradient (kernels: cl/conv_direct_cpu.cl; builds -DRO -DVN and -DS2, work-group size 1).
-// Every other case returns false and the caller falls back to im2col + GEMM. Nothing here waits: scratch buffers stay referenced until their
-// kernels are enqueued (the queue is in order).
+// Every other case returns false and the caller falls back to im2col + GEMM. Nothing here waits:
+// scratch buffers stay referenced until their kernels are enqueued (the queue is in order).
 #include <algorithm>
 #include <string>
 #include <vector>
