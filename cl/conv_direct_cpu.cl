@@ -1,8 +1,9 @@
-// CPU-shaped direct 3x3 stride-1 pad-1 convolutions (NCHW, zero padding, cross-correlation),
-// shaped like cl/gemm_cpu.cl: work-group size 1, no local memory, no barriers, register blocks
-// of float16 accumulators.
+// CPU-shaped direct 3x3 convolutions (NCHW, zero padding 1 or 0, cross-correlation), shaped like
+// cl/gemm_cpu.cl: work-group size 1, no local memory, no barriers, register blocks of float16
+// accumulators. Described here for stride 1; the -DS2 build (stride 2) reads a phase-split input
+// instead, see TAP below.
 //
-// Layouts (Wp = W + 2):
+// Layouts (Wp = W + 2; pad 0: x itself is the bordered plane):
 //   padded input  xp[n][c][XS]: the plane (H+2) x Wp holds x with a zero border of 1, the rest
 //                 of XS (>= (H+2)*Wp + 48) is zero, so every read of a kernel stays in bounds and
 //                 finite without any test in the inner loops.
