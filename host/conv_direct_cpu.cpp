@@ -36,7 +36,6 @@ bool is_direct_3x3(const ConvDesc& d, int stride = 1) {
   return d.kh == 3 && d.kw == 3 && d.stride == stride && (d.pad == 0 || d.pad == 1) && d.N > 0 && d.C > 0 && d.O > 0 &&
          d.OH > 0 && d.OW > 0;
 }
-bool is_direct_3x3_s2(const ConvDesc& d) { return is_direct_3x3(d, 2); }
 // Stride 2: phase stride of the phase-split copy for an OH x OW output ((OH+1) x (OW+1) per
 // phase plus slack for the over-reads), and the copy itself (4 phases per plane).
 int phase_plane(int OH, int OW) { return int(round_up(size_t(OH + 1) * (OW + 1) + kSEG + 16, 16)); }
@@ -122,7 +121,11 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
 }  // namespace
 
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
-  if (is_direct_3x3_s2(d)) return conv2d_forward_s2_direct_cpu(d, x, w, y);
+  if (is_direct_3x3(d, 2)) {  // on the four phases of x, so every tap reads contiguous vectors
+    BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
+    conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y, options_s2(), 1, 4 * phase_plane(d.OH, d.OW));
+    return true;
+  }
   if (!is_direct_3x3(d)) return false;
   BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
   conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
@@ -141,7 +144,13 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
 }
 
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
-  if (is_direct_3x3_s2(d)) return conv2d_backward_weight_s2_direct_cpu(d, x, gy, gw);
+  if (is_direct_3x3(d, 2)) {
+    // small planes: too few pixels for the pixel-vectorised kernel; im2col + split-K GEMM is faster
+    if (d.OH * d.OW <= kSmallPlane) return false;
+    BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
+    conv3x3_weight_grad(d, xp->mem(), 4 * phase_plane(d.OH, d.OW), 1, options_s2(), gy, gw);
+    return true;
+  }
   if (!is_direct_3x3(d)) return false;
   auto& rt = Runtime::get();
   if (d.OH * d.OW <= kSmallPlane && d.pad == 1) {  // (im2col_t builds "same" columns only)
@@ -162,21 +171,6 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
   // In output coordinates (H x W = OH x OW) both pads are the "same" problem on a bordered x.
   BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
   conv3x3_weight_grad(d, xp->mem(), padded_plane(d.OH, d.OW), 2, options(), gy, gw);
-  return true;
-}
-
-bool conv2d_forward_s2_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
-  if (!is_direct_3x3_s2(d)) return false;
-  BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
-  conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y, options_s2(), 1, 4 * phase_plane(d.OH, d.OW));
-  return true;
-}
-
-bool conv2d_backward_weight_s2_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
-  // small planes: too few pixels for the pixel-vectorised kernel; im2col + split-K GEMM is faster
-  if (!is_direct_3x3_s2(d) || d.OH * d.OW <= kSmallPlane) return false;
-  BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
-  conv3x3_weight_grad(d, xp->mem(), 4 * phase_plane(d.OH, d.OW), 1, options_s2(), gy, gw);
   return true;
 }
 

@@ -26,9 +26,7 @@ void conv2d_backward_weight_raw(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem g
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);
 bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw);
-// The stride-2 3x3 cases (zero pad 0 or 1) of the forward and weight gradient, which the
-// functions above also dispatch to (the stride-2 input gradient stays with GEMM + col2im).
-bool conv2d_forward_s2_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);
-bool conv2d_backward_weight_s2_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw);
+// 3x3 kernels: stride 1 with zero pad 1 or 0 for all three; stride 2 (pad 1 or 0) for the
+// forward and the weight gradient (the stride-2 input gradient stays with GEMM + col2im).
 
 }  // namespace semm
