@@ -22,7 +22,9 @@
 #include <thread>
 #include <vector>
 
+#include "host/autograd.h"
 #include "host/conv_raw.h"
+#include "host/ops.h"
 #include "host/gemm.h"
 #include "host/runtime.h"
 
@@ -97,6 +99,35 @@ void report(const std::string& name, double ours, double ref) {
   }
   std::printf("%-36s %9.1f %9s %8s\n", name.c_str(), ours, rs, sp);
   std::printf("BENCH case=%s unit=GFLOP/s ours=%.1f ref=%s speedup=%s\n", name.c_str(), ours, rs, sp);
+  std::fflush(stdout);
+}
+
+// ---------------------------------------------------------------- FIR resampling (memory-bound)
+// upfirdn2d with the 4x4 [1,3,3,1] blur at the SEMM shapes, in GB/s moved (input + output
+// once); ref = a device buffer copy of the same bytes (the streaming ceiling), speedup = ours / copy.
+void bench_fir(const std::string& name, int NC, int H, int up, int down, int p0, int p1) {
+  if (!selected(name)) return;
+  auto& rt = Runtime::get();
+  std::vector<float> k1 = {1, 3, 3, 1}, k(16);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) k[size_t(i * 4 + j)] = k1[size_t(i)] * k1[size_t(j)] / 64.f * float(up * up);
+  NoGrad ng;
+  Tensor x = Tensor::from_host(host_random(size_t(NC) * H * H, 7), {1, NC, H, H});
+  Tensor y = ops::upfirdn2d(x, k, 4, 4, up, down, p0, p1, p0, p1);
+  const double bytes = double(x.numel() + y.numel()) * sizeof(float);
+  double t = time_best([&] { y = ops::upfirdn2d(x, k, 4, 4, up, down, p0, p1, p0, p1); }, dev_sync);
+  BufferPtr a = rt.alloc(size_t(bytes / 2)), b = rt.alloc(size_t(bytes / 2));
+  double tc = time_best(
+      [&] {
+        cl_check(clEnqueueCopyBuffer(rt.queue(), a->mem(), b->mem(), 0, 0, size_t(bytes / 2), 0, nullptr, nullptr),
+                 "clEnqueueCopyBuffer");
+      },
+      dev_sync);
+  char rs[32], sp[32];
+  std::snprintf(rs, sizeof rs, "%.1f", bytes / tc * 1e-9);
+  std::snprintf(sp, sizeof sp, "%.3f", tc / t);
+  std::printf("%-36s %9.1f %9s %8s   (GB/s; ref = buffer copy)\n", name.c_str(), bytes / t * 1e-9, rs, sp);
+  std::printf("BENCH case=%s unit=GB/s ours=%.1f ref=%s speedup=%s\n", name.c_str(), bytes / t * 1e-9, rs, sp);
   std::fflush(stdout);
 }
 
@@ -363,6 +394,13 @@ int main(int argc, char** argv) {
         if (g_quick && nb == 4) continue;
         bench_conv(p, nb, l.C, l.H, l.H);
       }
+  // blurs: G after each transposed conv (257 -> 256), D before each stride-2 conv (pad 2), the
+  // skip blur with down 2 and its adjoint (up 2); 4 maps x channels
+  bench_fir("fir_blur_g_c32_257", 4 * 32, 257, 1, 1, 1, 1);
+  bench_fir("fir_blur_d_c32_256", 4 * 32, 256, 1, 1, 2, 2);
+  bench_fir("fir_blur_d_c128_64", 4 * 128, 64, 1, 1, 2, 2);
+  bench_fir("fir_blur_down2_c32_256", 4 * 32, 256, 1, 2, 1, 1);
+  bench_fir("fir_blur_up2_c32_128", 4 * 32, 128, 2, 1, 2, 1);
   // downsampling layers: blurred input (2*OH + 1)^2, C -> min(2C, 512), batch 4
   std::vector<L> down = {{32, 257}, {64, 129}, {128, 65}, {256, 33}, {512, 17}, {512, 9}};
   if (g_quick) down = {{32, 257}, {256, 33}};

@@ -1,17 +1,41 @@
 // Time of one training iteration (one D step + one G step, lazy R1 amortised over its 16 D steps)
-// at a configuration and pair count on the chosen OpenCL device, and the peak device memory.
+// at a configuration and pair count on the chosen OpenCL device, and the peak device memory; beside
+// it the same iteration in the PyTorch CPU twin (bench/torch_train_twin.py, when python3-torch is
+// installed; --no-torch skips it) on the same machine in the same run, with our weights.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include "semm/expressions.h"
 #include "semm/trainer.h"
 
 using namespace semm;
+namespace fs = std::filesystem;
 
 namespace {
+// (the same popen / JSON-number helpers as bench_model.cpp)
+std::string run(const std::string& cmd) {
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return out;
+  char buf[4096];
+  while (fgets(buf, sizeof buf, p)) out += buf;
+  pclose(p);
+  return out;
+}
+double json_num(const std::string& s, const std::string& key) {
+  auto p = s.find("\"" + key + "\":");
+  if (p == std::string::npos) return NAN;
+  const char* v = s.c_str() + p + key.size() + 3;
+  while (*v == ' ') ++v;
+  return std::string(v, 4) == "null" ? NAN : std::atof(v);
+}
 double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 TrainBatch random_batch(int pairs, Rng& rng) {
   int B = 2 * pairs;
@@ -33,20 +57,27 @@ int main(int argc, char** argv) {
   std::vector<int> pair_counts = {2, 8};
   int reps = 1;
   int chunk = 0;  // --chunk-pairs K: the batch as sequential chunks of K pairs (gradient accumulation)
+  bool torch_ref = true;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--config" && i + 1 < argc) cfg = argv[++i];
     else if (a == "--pairs" && i + 1 < argc) pair_counts = {std::atoi(argv[++i])};
     else if (a == "--reps" && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (a == "--chunk-pairs" && i + 1 < argc) chunk = std::atoi(argv[++i]);
+    else if (a == "--no-torch") torch_ref = false;
     else {
-      std::printf("usage: bench_train [--config paper|small|tiny] [--pairs P] [--reps N] [--chunk-pairs K]\n");
+      std::printf("usage: bench_train [--config paper|small|tiny] [--pairs P] [--reps N] [--chunk-pairs K] [--no-torch]\n");
       return 2;
     }
   }
   auto& rt = Runtime::get();
-  std::printf("bench_train: config %s on %s (reference: none in this program; see the notes)\n", cfg.c_str(),
-              rt.info().name.c_str());
+  const bool have_torch = torch_ref && std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") == 0;
+  const std::string src = fs::path(__FILE__).parent_path().string();
+  fs::path dir = fs::temp_directory_path() / ("semm_bench_train_" + std::to_string(::getpid()));
+  std::printf("bench_train: config %s on %s; reference: %s\n", cfg.c_str(), rt.info().name.c_str(),
+              have_torch ? "PyTorch CPU twin (bench/torch_train_twin.py, 2 threads, one warm-up-free iteration, "
+                           "peak = its process peak RSS)"
+                         : torch_ref ? "none (python3-torch not installed)" : "none (--no-torch)");
   std::printf("%-28s %10s %10s %10s %12s %12s\n", "case", "D step s", "G step s", "R1 s", "iteration s", "peak MiB");
   for (int P : pair_counts) {
     Model m(SemmConfig::by_name(cfg), 1);
@@ -96,9 +127,40 @@ int main(int argc, char** argv) {
     std::string name = "train_iter_" + cfg + "_p" + std::to_string(P) +
                        (o.chunk_pairs.empty() ? "" : "_chunks" + std::to_string(o.chunk_pairs.size()));
     std::printf("%-28s %10.2f %10.2f %10.2f %12.2f %12.0f\n", name.c_str(), d, g, r1, it, peak);
-    std::printf("BENCH case=%s unit=s ours=%.3f ref=none speedup=none\n", name.c_str(), it);
-    std::printf("BENCH case=%s_peak_memory unit=GB ours=%.3f ref=none speedup=none\n", name.c_str(), peak / 1024);
+    std::fflush(stdout);
+    // the twin: the same weights (after our steps), its own random batch of the same size, fresh noise
+    double t_it = NAN, t_peak = NAN;
+    if (have_torch) {
+      fs::create_directories(dir);
+      const std::string w = (dir / "w.safetensors").string();
+      m.save(w);
+      std::string out = run("/usr/bin/python3 " + src + "/torch_train_twin.py --weights " + w + " --pairs " +
+                            std::to_string(P) + " --threads 2 --r1");
+      fs::remove(w);
+      t_it = json_num(out, "iteration_s"), t_peak = json_num(out, "peak_rss_gib");
+      if (std::isnan(t_it)) {
+        std::printf("  torch twin failed: %s\n", out.c_str());
+      } else {
+        std::printf("  twin: %s", out.c_str());
+        std::printf("%-28s %10.2f %10.2f %10.2f %12.2f %12.0f\n", "  PyTorch twin",
+                    json_num(out, "d_step_s"), json_num(out, "g_step_s"), json_num(out, "r1_step_s"), t_it,
+                    t_peak * 1024);
+      }
+    }
+    if (std::isnan(t_it)) {
+      std::printf("BENCH case=%s unit=s ours=%.3f ref=none speedup=none\n", name.c_str(), it);
+      std::printf("BENCH case=%s_peak_memory unit=GB ours=%.3f ref=none speedup=none\n", name.c_str(), peak / 1024);
+    } else {
+      std::printf("BENCH case=%s unit=s ours=%.3f ref=%.3f speedup=%.3f\n", name.c_str(), it, t_it, t_it / it);
+      std::printf("BENCH case=%s_peak_memory unit=GB ours=%.3f ref=%.3f speedup=%.3f\n", name.c_str(), peak / 1024,
+                  t_peak, t_peak / (peak / 1024));
+    }
     std::printf("  peak MiB by step: D %.0f, D + R1 %.0f, G %.0f\n", peak_d, peak_r1, peak_g);
+    struct rusage ru {};
+    getrusage(RUSAGE_SELF, &ru);
+    std::printf("  this process's peak RSS so far: %.0f MiB (host memory; on a CPU OpenCL device it holds the device "
+                "buffers too)\n", double(ru.ru_maxrss) / 1024);
   }
+  fs::remove_all(dir);
   return 0;
 }

@@ -168,53 +168,183 @@ __kernel void transpose01(long total, int chunk, __global const float* x, int A,
   }
 }
 
-// ---- CPU-shaped row kernels: one work-item owns whole output rows and accumulates tap by tap
-// over clamped column ranges, so the inner loops are branch-free streams. ----
+// ---- CPU-shaped row kernels: one work-item owns whole output rows. ----
 
-inline int ceil_div_pos(int a, int b) { return a <= 0 ? 0 : (a + b - 1) / b; }
+// The host builds this part with -DFIR_KH/KW/UP/DOWN (taps and factors as constants: unrolled
+// loops, no branches on them); without them they are the kernel arguments.
+#ifndef FIR_KH
+#define FIR_KH kh
+#define FIR_KW kw
+#define FIR_UP up
+#define FIR_DOWN down
+#endif
+
+// One upfirdn2d output (oy, ox) of a plane, every bound checked: the row ends.
+inline float fir_point(__global const float* xp, int H, int W, __global const float* kk, int kh, int kw, int up,
+                       int down, int px0, int py0, int oy, int ox) {
+  float s = 0.f;
+#pragma unroll
+  for (int ky = 0; ky < FIR_KH; ++ky) {
+    int t = oy * FIR_DOWN + ky - py0;
+    if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;
+    int iy = FIR_UP == 2 ? t >> 1 : t;
+    if (iy >= H) continue;
+#pragma unroll
+    for (int kx = 0; kx < FIR_KW; ++kx) {
+      int u = ox * FIR_DOWN + kx - px0;
+      if (u < 0 || (FIR_UP == 2 && (u & 1))) continue;
+      int ix = FIR_UP == 2 ? u >> 1 : u;
+      if (ix < W) s += kk[ky * FIR_KW + kx] * xp[iy * W + ix];
+    }
+  }
+  return s;
+}
+
+// Four consecutive outputs from ox, every read inside the row (the caller checks): the same
+// tap order as the 16-wide blocks, for the stretch between them and the row end.
+inline float4 fir_block4(__global const float* xp, int H, int W, __global const float* kk, int px0, int py0, int oy,
+                         int ox, int kh, int kw, int up, int down) {
+  float4 acc = (float4)(0.f);
+  float2 ev = (float2)(0.f), od = (float2)(0.f);
+#pragma unroll
+  for (int ky = 0; ky < FIR_KH; ++ky) {
+    int t = oy * FIR_DOWN + ky - py0;
+    if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;
+    int iy = FIR_UP == 2 ? t >> 1 : t;
+    if (iy >= H) continue;
+    __global const float* xr = xp + iy * W;
+#pragma unroll
+    for (int kx = 0; kx < FIR_KW; ++kx) {
+      float w = kk[ky * FIR_KW + kx];
+      int u = ox * FIR_DOWN + kx - px0;
+      if (FIR_UP == 2) {
+        if (u & 1) od += w * vload2(0, xr + ((u + 1) >> 1));
+        else ev += w * vload2(0, xr + (u >> 1));
+      } else if (FIR_DOWN == 2) {
+        acc += w * vload8(0, xr + u).even;
+      } else {
+        acc += w * vload4(0, xr + u);
+      }
+    }
+  }
+  if (FIR_UP == 2) acc = (float4)(ev.s0, od.s0, ev.s1, od.s1);
+  return acc;
+}
 
 // upfirdn2d with up == 1 (any down), or up == 2 with down == 1 (e.g. the adjoint of a blur with
 // down == 2: the zero-inserted input xu[2i] = x[i] is never built; each tap reads only the rows /
 // columns of its parity). kk holds the taps in correlation order (the host flips for convolution).
-__kernel void fir_rows(long rows, int chunk, __global const float* x, int H, int W, __global const float* kk, int kh,
-                       int kw, int up, int down, int px0, int py0, int OH, int OW, __global float* y) {
+// Interior blocks of 16 outputs keep all taps in one float16 accumulator (one load + one FMA per
+// tap; down == 2 reads two vectors and keeps the even lanes, up == 2 sums the taps of each output
+// parity into a float8 and interleaves); the row ends go point by point.
+// One tap of a 16-output block starting at input column u of row xr (up == 2: the 8 outputs of
+// each parity; down == 2: the even lanes of 32 columns).
+#define FIR_TAP16(acc, ev, od, u)                                      \
+  if (FIR_UP == 2) {                                                   \
+    if ((u) & 1) od += w * vload8(0, xr + (((u) + 1) >> 1));           \
+    else ev += w * vload8(0, xr + ((u) >> 1));                         \
+  } else if (FIR_DOWN == 2) {                                          \
+    acc += w * (float16)(vload16(0, xr + (u)).even, vload16(0, xr + (u) + 16).even); \
+  } else {                                                             \
+    acc += w * vload16(0, xr + (u));                                   \
+  }
+#define FIR_INTERLEAVE(acc, ev, od)                                                                              \
+  if (FIR_UP == 2)                                                                                               \
+    acc = (float16)(ev.s0, od.s0, ev.s1, od.s1, ev.s2, od.s2, ev.s3, od.s3, ev.s4, od.s4, ev.s5, od.s5, ev.s6, \
+                    od.s6, ev.s7, od.s7);
+
+__kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows, int chunk, __global const float* x,
+                                                                      int H, int W, __global const float* kk, int kh,
+                                                                      int kw, int up, int down, int px0, int py0,
+                                                                      int OH, int OW, __global float* y) {
   long r0 = (long)get_global_id(0) * chunk;
   long r1 = min(r0 + chunk, rows);
+  // interior: [lo, hi) for the first output of a 16-wide block (hi4: 4-wide), every read in the row
+  int lo, hi, hi4;
+  if (FIR_UP == 2) {  // ox0 >= px0 and (ox0 + kw - px0) / 2 + V / 2 - 1 <= W - 1
+    lo = px0;
+    hi = 2 * (W - 8) - FIR_KW + px0 + 2;
+    hi4 = 2 * (W - 2) - FIR_KW + px0 + 2;
+  } else if (FIR_DOWN <= 2) {  // ox0 * down >= px0 and ox0 * down + kw - 1 - px0 + (V * down - 1) <= W - 1
+    lo = (px0 + FIR_DOWN - 1) / FIR_DOWN;
+    int last = W - 1 - (FIR_KW - 1 - px0) - (16 * FIR_DOWN - 1);
+    int last4 = W - 1 - (FIR_KW - 1 - px0) - (4 * FIR_DOWN - 1);
+    hi = last < 0 ? 0 : last / FIR_DOWN + 1;
+    hi4 = last4 < 0 ? 0 : last4 / FIR_DOWN + 1;
+  } else {
+    lo = hi = hi4 = 0;
+  }
+  if (lo < 0) lo = 0;
+  // input columns between consecutive 16-output blocks
+  const int BSTEP = FIR_UP == 2 ? 16 : 16 * FIR_DOWN;
   for (long r = r0; r < r1; ++r) {
     long plane = r / OH;
     int oy = (int)(r % OH);
+    __global const float* xp = x + plane * H * W;
     __global float* yr = y + r * OW;
-    for (int ox = 0; ox < OW; ++ox) yr[ox] = 0.f;
-    for (int ky = 0; ky < kh; ++ky) {
-      int t = oy * down + ky - py0;  // row of the (zero-inserted when up == 2) input
-      if (t < 0 || (up == 2 && (t & 1))) continue;
-      int iy = up == 2 ? t >> 1 : t;
-      if (iy >= H) continue;
-      __global const float* xr = x + (plane * H + iy) * W;
-      for (int kx = 0; kx < kw; ++kx) {
-        float w = kk[ky * kw + kx];
-        int off = kx - px0;
-        if (up == 2) {  // output ox takes x[(ox + off) / 2] when ox + off is even
-          int lo = max(0, -off);
-          if ((lo + off) & 1) ++lo;
-          int hi = min(OW - 1, 2 * (W - 1) - off);
-          for (int ox = lo; ox <= hi; ox += 2) yr[ox] += w * xr[(ox + off) >> 1];
-          continue;
+    int ox = 0;
+    for (; ox < OW && ox < lo; ++ox) yr[ox] = fir_point(xp, H, W, kk, FIR_KH, FIR_KW, FIR_UP, FIR_DOWN, px0, py0, oy, ox);
+    // four blocks at once: four independent FMA chains (one chain is latency-bound)
+    for (; ox + 64 <= OW && ox + 48 < hi; ox += 64) {
+      float16 a0 = (float16)(0.f), a1 = a0, a2 = a0, a3 = a0;
+      float8 e0 = (float8)(0.f), e1 = e0, e2 = e0, e3 = e0, o0 = e0, o1 = e0, o2 = e0, o3 = e0;
+#pragma unroll
+      for (int ky = 0; ky < FIR_KH; ++ky) {
+        int t = oy * FIR_DOWN + ky - py0;
+        if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;
+        int iy = FIR_UP == 2 ? t >> 1 : t;
+        if (iy >= H) continue;
+        __global const float* xr = xp + iy * W;
+#pragma unroll
+        for (int kx = 0; kx < FIR_KW; ++kx) {
+          const float w = kk[ky * FIR_KW + kx];
+          const int u = ox * FIR_DOWN + kx - px0;
+          FIR_TAP16(a0, e0, o0, u)
+          FIR_TAP16(a1, e1, o1, u + BSTEP)
+          FIR_TAP16(a2, e2, o2, u + 2 * BSTEP)
+          FIR_TAP16(a3, e3, o3, u + 3 * BSTEP)
         }
-        int lo = ceil_div_pos(px0 - kx, down);
-        int hiv = W - 1 + px0 - kx;
-        if (hiv < 0) continue;
-        int hi = min(OW - 1, hiv / down);
-        if (down == 1)
-          for (int ox = lo; ox <= hi; ++ox) yr[ox] += w * xr[ox + off];
-        else
-          for (int ox = lo; ox <= hi; ++ox) yr[ox] += w * xr[ox * down + off];
       }
+      FIR_INTERLEAVE(a0, e0, o0)
+      FIR_INTERLEAVE(a1, e1, o1)
+      FIR_INTERLEAVE(a2, e2, o2)
+      FIR_INTERLEAVE(a3, e3, o3)
+      vstore16(a0, 0, yr + ox);
+      vstore16(a1, 0, yr + ox + 16);
+      vstore16(a2, 0, yr + ox + 32);
+      vstore16(a3, 0, yr + ox + 48);
     }
+    for (; ox + 16 <= OW && ox < hi; ox += 16) {
+      float16 a0 = (float16)(0.f);
+      float8 e0 = (float8)(0.f), o0 = e0;
+#pragma unroll
+      for (int ky = 0; ky < FIR_KH; ++ky) {
+        int t = oy * FIR_DOWN + ky - py0;
+        if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;
+        int iy = FIR_UP == 2 ? t >> 1 : t;
+        if (iy >= H) continue;
+        __global const float* xr = xp + iy * W;
+#pragma unroll
+        for (int kx = 0; kx < FIR_KW; ++kx) {
+          const float w = kk[ky * FIR_KW + kx];
+          const int u = ox * FIR_DOWN + kx - px0;
+          FIR_TAP16(a0, e0, o0, u)
+        }
+      }
+      FIR_INTERLEAVE(a0, e0, o0)
+      vstore16(a0, 0, yr + ox);
+    }
+    for (; ox + 4 <= OW && ox < hi4; ox += 4)
+      vstore4(fir_block4(xp, H, W, kk, px0, py0, oy, ox, FIR_KH, FIR_KW, FIR_UP, FIR_DOWN), 0, yr + ox);
+    for (; ox < OW; ++ox) yr[ox] = fir_point(xp, H, W, kk, FIR_KH, FIR_KW, FIR_UP, FIR_DOWN, px0, py0, oy, ox);
   }
 }
 
-__kernel void bilinear2x_rows(long rows, int chunk, __global const float* x, int H, int W, __global float* y) {
+// Interior blocks of 8 input columns (16 outputs): even outputs 2i take 0.25 x[i-1] + 0.75 x[i],
+// odd ones 0.75 x[i] + 0.25 x[i+1] (the taps' weights, exactly); the row ends use taps().
+__kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_rows(long rows, int chunk,
+                                                                             __global const float* x, int H, int W,
+                                                                             __global float* y) {
   long r0 = (long)get_global_id(0) * chunk;
   long r1 = min(r0 + chunk, rows);
   const int OH = 2 * H, OW = 2 * W;
@@ -227,7 +357,27 @@ __kernel void bilinear2x_rows(long rows, int chunk, __global const float* x, int
     __global const float* a = x + (plane * H + y0) * W;
     __global const float* b = x + (plane * H + y1) * W;
     __global float* o = y + r * OW;
-    for (int ox = 0; ox < OW; ++ox) {
+    int ox = 0;
+    for (; ox < OW; ++ox) {
+      if (ox >= 2 && (ox & 1) == 0 && (ox >> 1) + 9 <= W) break;  // a vector block can start here
+      int x0, x1;
+      float lx;
+      taps(ox, W, &x0, &x1, &lx);
+      float top = (1.f - lx) * a[x0] + lx * a[x1];
+      float bot = (1.f - lx) * b[x0] + lx * b[x1];
+      o[ox] = (1.f - ly) * top + ly * bot;
+    }
+    for (; ox < OW && ox >= 2 && (ox >> 1) + 9 <= W; ox += 16) {
+      const int i = ox >> 1;
+      float8 am = vload8(0, a + i - 1), a0 = vload8(0, a + i), ap = vload8(0, a + i + 1);
+      float8 bm = vload8(0, b + i - 1), b0 = vload8(0, b + i), bp = vload8(0, b + i + 1);
+      float8 te = 0.25f * am + 0.75f * a0, to = 0.75f * a0 + 0.25f * ap;
+      float8 be = 0.25f * bm + 0.75f * b0, bo = 0.75f * b0 + 0.25f * bp;
+      float8 e = (1.f - ly) * te + ly * be, d = (1.f - ly) * to + ly * bo;
+      vstore16((float16)(e.s0, d.s0, e.s1, d.s1, e.s2, d.s2, e.s3, d.s3, e.s4, d.s4, e.s5, d.s5, e.s6, d.s6, e.s7, d.s7),
+               0, o + ox);
+    }
+    for (; ox < OW; ++ox) {
       int x0, x1;
       float lx;
       taps(ox, W, &x0, &x1, &lx);
@@ -250,7 +400,18 @@ __kernel void swap_pairs(long total, int chunk, __global const float* x, long ro
 
 // Row form of the bilinear adjoint: one work-item owns input row iy and gathers the (at most four)
 // output rows and columns that read it, with the same weights as bilinear2x.
-__kernel void bilinear2x_adjoint_rows(long rows, int chunk, __global const float* g, int H, int W, __global float* gx) {
+// Adjoint, gathered per input row: each output-gradient row oy with a non-zero vertical weight
+// is folded horizontally; interior blocks of 8 input columns take
+// 0.25 g[2i-1] + 0.75 g[2i] + 0.75 g[2i+1] + 0.25 g[2i+2] (even / odd lanes of three loads).
+inline float bilinear_adjoint_point(__global const float* gr, int W, int ix) {
+  const int OW = 2 * W;
+  float s = 0.f;
+  for (int ox = max(2 * ix - 2, 0); ox <= min(2 * ix + 2, OW - 1); ++ox) s += tap_weight(ox, W, ix) * gr[ox];
+  return s;
+}
+__kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_adjoint_rows(long rows, int chunk,
+                                                                                     __global const float* g, int H,
+                                                                                     int W, __global float* gx) {
   long r0 = (long)get_global_id(0) * chunk;
   long r1 = min(r0 + chunk, rows);
   const int OH = 2 * H, OW = 2 * W;
@@ -263,14 +424,14 @@ __kernel void bilinear2x_adjoint_rows(long rows, int chunk, __global const float
       float wy = tap_weight(oy, H, iy);
       if (wy == 0.f) continue;
       __global const float* gr = g + (plane * OH + oy) * OW;
-      for (int ox = 0; ox < OW; ++ox) {  // scatter within the owned row: each ox feeds x0 and x1
-        int x0, x1;
-        float lx;
-        taps(ox, W, &x0, &x1, &lx);
-        float v = wy * gr[ox];
-        o[x0] += (1.f - lx) * v;
-        o[x1] += lx * v;
+      int ix = 0;
+      for (; ix < W && ix < 1; ++ix) o[ix] += wy * bilinear_adjoint_point(gr, W, ix);
+      for (; ix + 9 <= W; ix += 8) {  // reads g[2 ix - 2, 2 ix + 17] inside the row
+        float16 c = vload16(0, gr + 2 * ix), m = vload16(0, gr + 2 * ix - 2), p = vload16(0, gr + 2 * ix + 2);
+        float8 s = 0.25f * m.odd + 0.75f * c.even + 0.75f * c.odd + 0.25f * p.even;
+        vstore8(vload8(0, o + ix) + wy * s, 0, o + ix);
       }
+      for (; ix < W; ++ix) o[ix] += wy * bilinear_adjoint_point(gr, W, ix);
     }
   }
 }

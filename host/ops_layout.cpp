@@ -41,8 +41,14 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
     std::vector<float> kk = k;  // correlation-order taps
     if (!corr) std::reverse(kk.begin(), kk.end());
     long rows = long(x.dim(0) * x.dim(1)) * OH;
-    size_t chunk = rows_per_item(rows, long(OW) * kh * kw / (up * up));
-    launch(Runtime::get().kernel("resample", "fir_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk),
+    size_t chunk = rows_per_item(rows, std::max(1L, long(OW) / 4));  // vector blocks: ~64K outputs per item
+    Runtime::get().set_profile_tag("NC" + std::to_string(x.dim(0) * x.dim(1)) + " " + std::to_string(H) + "x" +
+                                   std::to_string(W) + " k" + std::to_string(kh) + " up" + std::to_string(up) + " down" +
+                                   std::to_string(down));
+    // taps and factors as build constants (a handful of builds: the SEMM blurs and their adjoints)
+    const std::string opts = "-DFIR_KH=" + std::to_string(kh) + " -DFIR_KW=" + std::to_string(kw) +
+                             " -DFIR_UP=" + std::to_string(up) + " -DFIR_DOWN=" + std::to_string(down);
+    launch(Runtime::get().kernel("resample", "fir_rows", opts), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk),
            x.mem(), H, W, taps_on_device(kk).mem(), kh, kw, up, down, px0, py0, OH, OW, y.mem());
   } else {
     long total = long(y.numel());

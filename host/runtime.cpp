@@ -216,6 +216,7 @@ Runtime::Runtime(const std::string& spec) {
   cl_check(err, "clCreateContext");
   const char* prof = std::getenv("SEMM_PROFILE");
   profiling_ = prof && *prof && std::string(prof) != "0";
+  profile_shapes_ = profiling_ && std::string(prof) == "2";
   queue_ = clCreateCommandQueue(ctx_, dev_, profiling_ ? CL_QUEUE_PROFILING_ENABLE : 0, &err);
   cl_check(err, "clCreateCommandQueue");
   flavor_ = info_.is_gpu ? KernelFlavor::Gpu : KernelFlavor::Cpu;
@@ -354,9 +355,13 @@ void Runtime::reset_peak() {
 void Runtime::finish() { cl_check(clFinish(queue_), "clFinish"); }
 void Runtime::flush() { cl_check(clFlush(queue_), "clFlush"); }
 
-void Runtime::record_profile(cl_kernel k, cl_event ev) {
-  char name[128] = {0};
-  clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof(name) - 1, name, nullptr);
+void Runtime::record_profile(cl_kernel k, cl_event ev, const std::vector<size_t>& global) {
+  char buf[128] = {0};
+  clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof(buf) - 1, buf, nullptr);
+  std::string name = buf;
+  if (profile_shapes_)
+    for (size_t i = 0; i < global.size(); ++i) name += (i ? "x" : " ") + std::to_string(global[i]);
+  if (!profile_tag_.empty()) name += " " + profile_tag_, profile_tag_.clear();
   cl_check(clWaitForEvents(1, &ev), "clWaitForEvents");
   cl_ulong a = 0, b = 0;
   clGetEventProfilingInfo(ev, CL_PROFILING_COMMAND_START, sizeof(a), &a, nullptr);
@@ -374,7 +379,7 @@ void Runtime::print_profile() const {
   std::sort(v.rbegin(), v.rend());
   std::fprintf(stderr, "semm profile (SEMM_PROFILE=1; launches serialised): %.1f ms in kernels\n", total);
   for (auto& [ms, n] : v)
-    std::fprintf(stderr, "  %-28s %10.2f ms %6.1f %%  %8ld launches\n", n.c_str(), ms, 100 * ms / std::max(total, 1e-9),
+    std::fprintf(stderr, "  %-40s %10.2f ms %6.1f %%  %8ld launches\n", n.c_str(), ms, 100 * ms / std::max(total, 1e-9),
                  profile_.at(n).second);
 }
 
@@ -385,7 +390,7 @@ void enqueue(cl_kernel k, const std::vector<size_t>& global, const std::vector<s
   cl_event ev = nullptr;
   cl_int err = clEnqueueNDRangeKernel(rt.queue(), k, cl_uint(global.size()), nullptr, global.data(),
                                       local.empty() ? nullptr : local.data(), 0, nullptr, rt.profiling() ? &ev : nullptr);
-  if (err == CL_SUCCESS && ev) rt.record_profile(k, ev);
+  if (err == CL_SUCCESS && ev) rt.record_profile(k, ev, global);
   if (err != CL_SUCCESS) {
     char name[128] = {0};
     clGetKernelInfo(k, CL_KERNEL_FUNCTION_NAME, sizeof(name) - 1, name, nullptr);

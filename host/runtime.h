@@ -98,10 +98,13 @@ class Runtime {
   void flush();
 
   // SEMM_PROFILE=1: every launch is timed (and serialised); a per-kernel table is printed at exit.
+  // SEMM_PROFILE=2: the table is per kernel and global size (which layer shape costs what).
   bool profiling() const { return profiling_; }
-  void record_profile(cl_kernel k, cl_event ev);
+  void record_profile(cl_kernel k, cl_event ev, const std::vector<size_t>& global);
   void print_profile() const;
   void reset_profile() { profile_.clear(); }
+  // Appended to the next launch's entry under SEMM_PROFILE=2 (e.g. which elementwise op ran).
+  void set_profile_tag(std::string tag) { if (profile_shapes_) profile_tag_ = std::move(tag); }
 
  private:
   explicit Runtime(const std::string& spec);
@@ -115,6 +118,8 @@ class Runtime {
   KernelFlavor flavor_ = KernelFlavor::Cpu;
   bool verbose_ = true;
   bool profiling_ = false;
+  bool profile_shapes_ = false;
+  std::string profile_tag_;
   std::map<std::string, std::pair<double, long>> profile_;
   std::map<std::string, cl_program> programs_;
   std::map<std::string, cl_kernel> kernels_;

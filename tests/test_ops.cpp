@@ -179,7 +179,9 @@ std::vector<OpCase> table() {
   };
   for (US q : {US{{1, 3, 3, 1}, 1, 1, 1, 2, 1, 5}, US{{1, 2, 1}, 1, 2, 2, 1, 2, 7}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 1, 3},
                US{{1, 3, 3, 1}, 1, 1, 2, 2, 2, 17}, US{{1, 3, 3, 1}, 1, 1, 1, -1, 1, 6},
-               US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 17}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 2, 31}}) {  // blur + down 2; its adjoint
+               US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 17}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 2, 31},  // blur + down 2; its adjoint
+               // wide enough for the CPU rows kernel's vector blocks between its point-wise row ends
+               US{{1, 3, 3, 1}, 1, 1, 1, 2, 2, 65}, US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 65}, US{{1, 2, 1}, 1, 1, 2, 1, 1, 65}}) {
     auto k = blur_kernel(q.k1, q.gain);
     int kk = int(q.k1.size());
     std::string nm = "upfirdn2d_k" + std::to_string(kk) + "_up" + std::to_string(q.up) + "_down" +
@@ -194,6 +196,10 @@ std::vector<OpCase> table() {
             [](const RV& x) { return R::bilinear2x(x[0]); }};
   bi.second_order = true;
   t.push_back(bi);
+  OpCase biw{"bilinear2x_wide", {{2, 2, 5, 31}}, [](const V& x) { return ops::upsample_bilinear2x(x[0]); },
+             [](const RV& x) { return R::bilinear2x(x[0]); }};  // the CPU rows kernels' vector blocks
+  biw.second_order = true;
+  t.push_back(biw);
   t.push_back({"bilinear2x_1x1", {{1, 2, 1, 1}}, [](const V& x) { return ops::upsample_bilinear2x(x[0]); },
                [](const RV& x) { return R::bilinear2x(x[0]); }});
   t.push_back({"concat_c", {{2, 1, 3, 3}, {2, 3, 3, 3}}, [](const V& x) { return ops::concat({x[0], x[1]}, 1); },
