@@ -102,20 +102,12 @@ void report(const std::string& name, double ours, double ref) {
   std::fflush(stdout);
 }
 
-// ---------------------------------------------------------------- FIR resampling (memory-bound)
-// upfirdn2d with the 4x4 [1,3,3,1] blur at the SEMM shapes, in GB/s moved (input + output
-// once); ref = a device buffer copy of the same bytes (the streaming ceiling), speedup = ours / copy.
-void bench_fir(const std::string& name, int NC, int H, int up, int down, int p0, int p1) {
-  if (!selected(name)) return;
+// ---------------------------------------------------------------- memory-bound kernels
+// GB/s moved (every operand and the output once); ref = a device buffer copy of the same bytes
+// (the streaming ceiling), speedup = ours / copy.
+void report_stream(const std::string& name, double bytes, const std::function<void()>& fn) {
   auto& rt = Runtime::get();
-  std::vector<float> k1 = {1, 3, 3, 1}, k(16);
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) k[size_t(i * 4 + j)] = k1[size_t(i)] * k1[size_t(j)] / 64.f * float(up * up);
-  NoGrad ng;
-  Tensor x = Tensor::from_host(host_random(size_t(NC) * H * H, 7), {1, NC, H, H});
-  Tensor y = ops::upfirdn2d(x, k, 4, 4, up, down, p0, p1, p0, p1);
-  const double bytes = double(x.numel() + y.numel()) * sizeof(float);
-  double t = time_best([&] { y = ops::upfirdn2d(x, k, 4, 4, up, down, p0, p1, p0, p1); }, dev_sync);
+  double t = time_best(fn, dev_sync);
   BufferPtr a = rt.alloc(size_t(bytes / 2)), b = rt.alloc(size_t(bytes / 2));
   double tc = time_best(
       [&] {
@@ -129,6 +121,39 @@ void bench_fir(const std::string& name, int NC, int H, int up, int down, int p0,
   std::printf("%-36s %9.1f %9s %8s   (GB/s; ref = buffer copy)\n", name.c_str(), bytes / t * 1e-9, rs, sp);
   std::printf("BENCH case=%s unit=GB/s ours=%.1f ref=%s speedup=%s\n", name.c_str(), bytes / t * 1e-9, rs, sp);
   std::fflush(stdout);
+}
+
+// upfirdn2d with the 4x4 [1,3,3,1] blur at the SEMM shapes
+void bench_fir(const std::string& name, int NC, int H, int up, int down, int p0, int p1) {
+  if (!selected(name)) return;
+  std::vector<float> k1 = {1, 3, 3, 1}, k(16);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) k[size_t(i * 4 + j)] = k1[size_t(i)] * k1[size_t(j)] / 64.f * float(up * up);
+  NoGrad ng;
+  Tensor x = Tensor::from_host(host_random(size_t(NC) * H * H, 7), {1, NC, H, H});
+  Tensor y = ops::upfirdn2d(x, k, 4, 4, up, down, p0, p1, p0, p1);
+  report_stream(name, double(x.numel() + y.numel()) * sizeof(float),
+                [&] { y = ops::upfirdn2d(x, k, 4, 4, up, down, p0, p1, p0, p1); });
+}
+
+// elementwise ops on (4, C, H, W) activations: a sum of two maps, the leaky-ReLU backward (mask
+// multiply), a per-(n, c) scale (modulation), bias + leaky ReLU, bilinear x2
+void bench_elementwise(int C, int H) {
+  NoGrad ng;
+  const std::string sh = "_c" + std::to_string(C) + "_" + std::to_string(H);
+  Tensor a = Tensor::from_host(host_random(size_t(4) * C * H * H, 3), {4, C, H, H});
+  Tensor b = Tensor::from_host(host_random(size_t(4) * C * H * H, 4), {4, C, H, H});
+  Tensor s = Tensor::from_host(host_random(size_t(4) * C, 5), {4, C, 1, 1});
+  Tensor bias = Tensor::from_host(host_random(size_t(C), 6), {C});
+  const double n = double(a.numel()) * sizeof(float);
+  Tensor y;
+  if (selected("ew_add" + sh)) report_stream("ew_add" + sh, 3 * n, [&] { y = ops::add(a, b); });
+  if (selected("ew_lrelu_grad" + sh))
+    report_stream("ew_lrelu_grad" + sh, 3 * n, [&] { y = ops::lrelu_backward(a, b, 0.2f, std::sqrt(2.f)); });
+  if (selected("ew_scale_planes" + sh)) report_stream("ew_scale_planes" + sh, 2 * n, [&] { y = ops::mul(a, s); });
+  if (selected("ew_bias_lrelu" + sh))
+    report_stream("ew_bias_lrelu" + sh, 2 * n, [&] { y = ops::bias_lrelu(a, bias, 0.2f, std::sqrt(2.f)); });
+  if (selected("ew_bilinear2x" + sh)) report_stream("ew_bilinear2x" + sh, 5 * n, [&] { y = ops::upsample_bilinear2x(a); });
 }
 
 // ---------------------------------------------------------------- FMA peak
@@ -401,6 +426,8 @@ int main(int argc, char** argv) {
   bench_fir("fir_blur_d_c128_64", 4 * 128, 64, 1, 1, 2, 2);
   bench_fir("fir_blur_down2_c32_256", 4 * 32, 256, 1, 2, 1, 1);
   bench_fir("fir_blur_up2_c32_128", 4 * 32, 128, 2, 1, 2, 1);
+  bench_elementwise(32, 256);
+  bench_elementwise(128, 64);
   // downsampling layers: blurred input (2*OH + 1)^2, C -> min(2C, 512), batch 4
   std::vector<L> down = {{32, 257}, {64, 129}, {128, 65}, {256, 33}, {512, 17}, {512, 9}};
   if (g_quick) down = {{32, 257}, {256, 33}};

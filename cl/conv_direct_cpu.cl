@@ -93,15 +93,19 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
 #define TMINUS(t) (8 - (t))
 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, int G, int nseg,
+void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, int G, int nseg, int spw,
              __global const float* xp, __global const float* w, int flip, __global float* y, long offY) {
-  // ids (ob % G, n*nseg + seg, ob / G): the out-channel blocks of a group (whose weights fit in
+  // ids (ob % G, n*nsw + sw, ob / G): the out-channel blocks of a group (whose weights fit in
   // cache) run over one input strip before the strip moves on, and each group streams the
-  // input once.
+  // input once. Each work-item runs spw consecutive segments (few in channels: too little work
+  // per segment to carry a work-item's start-up cost).
   const int ob = get_global_id(2) * G + get_global_id(0);
   if (ob * RO >= OUTC) return;
-  const int seg = get_global_id(1) % nseg;
-  const int n = get_global_id(1) / nseg;
+  const int nsw = (nseg + spw - 1) / spw;
+  const int sw = get_global_id(1) % nsw;
+  const int n = get_global_id(1) / nsw;
+  const int seg_end = min(nseg, (sw + 1) * spw);
+  for (int seg = sw * spw; seg < seg_end; ++seg) {
   const int Wp = W + WPAD;
 #ifdef S2
   const int PQ = XS / 4;  // phase stride (ROWOFF / COLOFF)
@@ -128,19 +132,19 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
     CONV_CI_LOOP(TPLUS)
   }
 
-  y += offY + (long)n * OUTC * H * W;
+  __global float* yn = y + offY + (long)n * OUTC * H * W;
   const int oy0 = p0 / Wp, ox0 = p0 - oy0 * Wp;
   if (ox0 + SEG <= W && oy0 < H) {
 #pragma unroll
     for (int r = 0; r < RO; ++r) {
       const int oc = ob * RO + r;
       if (oc < OUTC) {
-        __global float* yr = y + ((long)oc * H + oy0) * W + ox0;
+        __global float* yr = yn + ((long)oc * H + oy0) * W + ox0;
 #pragma unroll
         for (int v = 0; v < VN; ++v) vstore16(acc[r][v], v, yr);
       }
     }
-    return;
+    continue;
   }
 #pragma unroll
   for (int r = 0; r < RO; ++r) {
@@ -151,13 +155,14 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
     for (int v = 0; v < VN; ++v) vstore16(acc[r][v], v, t);
     int oy = oy0, ox = ox0;
     for (int j = 0; j < SEG; ++j) {
-      if (oy < H && ox < W && (!rowmode || oy == oy0)) y[((long)oc * H + oy) * W + ox] = t[j];
+      if (oy < H && ox < W && (!rowmode || oy == oy0)) yn[((long)oc * H + oy) * W + ox] = t[j];
       if (++ox == Wp) {
         ox = 0;
         ++oy;
       }
     }
   }
+  }  // segments
 }
 
 // Lane i of the result = sum of the lanes of v[i], i < 16.

@@ -82,7 +82,7 @@ __kernel void bias_lrelu(long n, int chunk, int C, int S, __global const float* 
 // Plane-wise form of `binary` for operands that are full or broadcast whole (N, C) planes:
 // each work-item handles planes [p0, p1) of S contiguous elements, so the inner loop is a plain
 // vectorisable stream. xs / ys: 1 = the operand is full along S, 0 = one value per plane.
-__kernel void binary_planes(int op, long planes, int chunk, int C, int S,
+__kernel __attribute__((reqd_work_group_size(1, 1, 1))) void binary_planes(int op, long planes, int chunk, int C, int S,
                             __global const float* x, long xsN, long xsC, int xs,
                             __global const float* y, long ysN, long ysC, int ys,
                             __global float* out, float a, float b) {
@@ -99,6 +99,8 @@ __kernel void binary_planes(int op, long planes, int chunk, int C, int S,
         case B_SUB: for (int s = 0; s < S; ++s) o[s] = xp[s] - yp[s]; break;
         case B_MUL: for (int s = 0; s < S; ++s) o[s] = xp[s] * yp[s]; break;
         case B_AXPBY: for (int s = 0; s < S; ++s) o[s] = a * xp[s] + b * yp[s]; break;
+        case B_DIV: for (int s = 0; s < S; ++s) o[s] = xp[s] / yp[s]; break;
+        case B_LRELU_GRAD: for (int s = 0; s < S; ++s) o[s] = xp[s] * (yp[s] > 0.f ? a : b); break;
         default: for (int s = 0; s < S; ++s) o[s] = binary_op(op, xp[s], yp[s], a, b);
       }
     } else if (xs) {
@@ -123,7 +125,7 @@ __kernel void binary_planes(int op, long planes, int chunk, int C, int S,
 }
 
 // Plane-wise bias + leaky ReLU: one bias value per (n, c) plane.
-__kernel void bias_lrelu_planes(long planes, int chunk, int C, int S, __global const float* x,
+__kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bias_lrelu_planes(long planes, int chunk, int C, int S, __global const float* x,
                                 __global const float* bias, int has_bias, float slope, float gain,
                                 __global float* y) {
   long p0 = (long)get_global_id(0) * chunk;

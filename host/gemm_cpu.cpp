@@ -58,6 +58,8 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   cl_kernel kmm = rt.kernel("gemm_cpu", "gemm_micro", options());
 
   const int M = d.M, N = d.N, K = d.K;
+  const std::string tag = "M" + std::to_string(M) + " N" + std::to_string(N) + " K" + std::to_string(K) + " b" +
+                          std::to_string(d.batch) + (d.ta ? " ta" : "") + (d.tb ? " tb" : "");
   const int mblocks = int(cdiv(size_t(M), kRM));
   const size_t nblocks_all = cdiv(size_t(N), kNB);
   const int batchA = d.strideA == 0 ? 1 : d.batch;
@@ -105,6 +107,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
              int(d.ta), M, kc, mblocks, A, offA, d.lda, d.strideA, ap->mem());
 
     if (direct_b) {
+      rt.set_profile_tag(tag);
       launch(kmm, {1, nblocks_all, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta, ap->mem(), strideAp, B, offB,
              long(1), d.ldb, d.strideB, 1, 0, C, d.offC, d.ldc, d.strideC, 0, 1, 0, int(d.tb), B, offB, d.ldb,
              d.strideB, 1, int(nblocks_all), ctr);
@@ -127,6 +130,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
         for (int mb0 = 0; mb0 < mblocks; mb0 += group) {
           const int gsize = std::min(group, mblocks - mb0);
           // fused: one work-item per panel runs the whole group; else one per (row block, panel)
+          rt.set_profile_tag(tag);
           launch(kmm, {fused ? 1 : size_t(gsize), cdiv(nbc, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc,
                  d.alpha, beta, ap->mem(), strideAp, bp->mem(), long(0), panelB, kNB, strideBp, 0, nbase, C, d.offC,
                  d.ldc, d.strideC, mb0, fused ? gsize : 1, int(fused && mb0 == 0 && kc > 0), int(d.tb), B, offB, d.ldb,
