@@ -104,9 +104,14 @@ void generator_branches(const Model& m, const TrainBatch& b, const std::vector<f
   for (int r = 0; r < B; ++r) own_age.push_back(L[size_t(r) * 30 + 29]);
   DCall d_real_half, d_real_swap;
   {
-    NoGrad ng;  // real features are targets
-    d_real_half = run_d(m, first_half(X), L_half, true);
-    d_real_swap = run_d(m, Y, L, true);
+    NoGrad ng;  // real features are targets; both sets from one D call (rows: X's first half | Y)
+    std::vector<float> l2 = L_half;
+    l2.insert(l2.end(), L.begin(), L.end());
+    DCall both = run_d(m, concat({first_half(X), Y}, 0), l2, true);
+    for (const Tensor& f : both.feats) {
+      d_real_half.feats.push_back(narrow(f, 0, 0, B / 2));
+      d_real_swap.feats.push_back(narrow(f, 0, B / 2, B));
+    }
   }
   const Tensor Xh = first_half(X);
   {
@@ -219,21 +224,35 @@ LossTerms discriminator_losses(const Model& m, const TrainBatch& b, const std::v
   if (B % 2 || int(random_age.size()) != B) throw std::invalid_argument("discriminator_losses: even batch and B ages");
   const Tensor& X = b.real;
   std::vector<float> L = b.label, L_half(L.begin(), L.begin() + (B / 2) * 30);
-  Tensor rec, mix, mix_age, mix_seg;
+  // The fakes in one decoder call and every D evaluation in one discriminator call (the
+  // networks act per sample: the same values as separate calls, in fewer and larger kernels).
+  // Rows: real X (B) | rec (B/2) | mix (B) | mix_age (B) | mix_seg (B).
+  Tensor fakes;
   {
     NoGrad ng;  // fakes from frozen E / G / T
-    Latent z = m.encode(X);
-    rec = m.decode({first_half(z.sp), first_half(z.gl)});
-    mix = m.decode(m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B)));
-    mix_age = m.decode(m.transform_age(z, ages_tensor(random_age)));
-    mix_seg = m.decode(m.encode(concat({ch(X, 0), swap_pairs(ch(X, 1))}, 1)));
+    Latent both = m.encode(concat({X, concat({ch(X, 0), swap_pairs(ch(X, 1))}, 1)}, 0));
+    Latent z{narrow(both.sp, 0, 0, B), narrow(both.gl, 0, 0, B)};
+    Latent zs{narrow(both.sp, 0, B, B), narrow(both.gl, 0, B, B)};
+    Latent mix = m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B));
+    Latent mix_age = m.transform_age(z, ages_tensor(random_age));
+    fakes = m.decode({concat({first_half(z.sp), mix.sp, mix_age.sp, zs.sp}, 0),
+                      concat({first_half(z.gl), mix.gl, mix_age.gl, zs.gl}, 0)});
   }
+  std::vector<float> all_labels = L;
+  for (const auto& part : {L_half, L, with_ages(L, random_age), L}) all_labels.insert(all_labels.end(), part.begin(), part.end());
+  DCall d = run_d(m, concat({X, fakes}, 0), all_labels, false);
+  int row = 0;
+  auto rows = [&](int n) {
+    DCall s{narrow(d.pe, 0, row, n), narrow(d.pa, 0, row, n), {}};
+    row += n;
+    return s;
+  };
   LossTerms lt;
-  lt.terms["D_real"] = gan(run_d(m, X, L, false), -1.f);
-  lt.terms["D_rec"] = scale(gan(run_d(m, rec, L_half, false), 1.f), 0.25f);
-  lt.terms["D_mix"] = scale(gan(run_d(m, mix, L, false), 1.f), 0.25f);
-  lt.terms["D_mix_age"] = scale(gan(run_d(m, mix_age, with_ages(L, random_age), false), 1.f), 0.25f);
-  lt.terms["D_mix_seg"] = scale(gan(run_d(m, mix_seg, L, false), 1.f), 0.25f);
+  lt.terms["D_real"] = gan(rows(B), -1.f);
+  lt.terms["D_rec"] = scale(gan(rows(B / 2), 1.f), 0.25f);
+  lt.terms["D_mix"] = scale(gan(rows(B), 1.f), 0.25f);
+  lt.terms["D_mix_age"] = scale(gan(rows(B), 1.f), 0.25f);
+  lt.terms["D_mix_seg"] = scale(gan(rows(B), 1.f), 0.25f);
   finish(lt);
   return lt;
 }
