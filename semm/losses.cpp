@@ -115,19 +115,24 @@ void generator_branches(const Model& m, const TrainBatch& b, const std::vector<f
   }
   const Tensor Xh = first_half(X);
   {
+    // rec and mix share one decoder call and one D call (rows: rec B/2 | mix B)
     Terms t;
-    Tensor rec = m.decode({first_half(z.sp), first_half(z.gl)});
-    DCall d_rec = run_d(m, rec, L_half, true);
+    Latent zm = m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B));
+    Tensor both = m.decode({concat({first_half(z.sp), zm.sp}, 0), concat({first_half(z.gl), zm.gl}, 0)});
+    Tensor rec = narrow(both, 0, 0, B / 2), mix = narrow(both, 0, B / 2, B);
+    std::vector<float> l2 = L_half;
+    l2.insert(l2.end(), L.begin(), L.end());
+    DCall d = run_d(m, both, l2, true);
+    auto part = [&](int r0, int n) {
+      DCall s{narrow(d.pe, 0, r0, n), narrow(d.pa, 0, r0, n), {}};
+      for (const Tensor& f : d.feats) s.feats.push_back(narrow(f, 0, r0, n));
+      return s;
+    };
+    DCall d_rec = part(0, B / 2), d_mix = part(B / 2, B);
     t["G_L1"] = l1_loss(ch(rec, 0), ch(Xh, 0));
     t["G_L1_dpmap"] = l1_loss(ch(rec, 1), ch(Xh, 1));
     t["G_GAN_rec"] = scale(gan(d_rec, -1.f), 0.25f);
     t["G_FM"] = scale(feature_matching(d_rec.feats, d_real_half.feats), 20.f);
-    done(t, {}, {});
-  }
-  {
-    Terms t;
-    Tensor mix = m.decode(m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B)));
-    DCall d_mix = run_d(m, mix, L, true);
     t["G_L1_mix"] = l1_loss(ch(mix, 0), ch(Y, 0));
     t["G_GAN_mix"] = scale(gan(d_mix, -1.f), 0.5f);
     t["G_FM_mix"] = scale(feature_matching(d_mix.feats, d_real_swap.feats), 20.f);
