@@ -76,6 +76,51 @@ __kernel void pad_reflect_adjoint(long total, int chunk, __global const float* g
   }
 }
 
+// CPU-shaped rows forms of pad_reflect and its adjoint: a row copy between the mirrored columns
+// (contiguous, vectorisable); the adjoint gathers, for each input row, the padded rows that read
+// it (itself and its mirrors among the pad rows) and folds their mirrored columns back.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1))) void pad_reflect_rows(long rows, int chunk,
+                                                                              __global const float* x, int H, int W,
+                                                                              int left, int top, int OH, int OW,
+                                                                              __global float* y) {
+  long r0 = (long)get_global_id(0) * chunk;
+  long r1 = min(r0 + chunk, rows);
+  for (long r = r0; r < r1; ++r) {
+    long plane = r / OH;
+    int oy = (int)(r % OH);
+    __global const float* xr = x + (plane * H + reflect(oy - top, H)) * W;
+    __global float* yr = y + r * OW;
+    for (int ox = 0; ox < left; ++ox) yr[ox] = xr[reflect(ox - left, W)];
+    __global float* yc = yr + left;
+    for (int ix = 0; ix < W; ++ix) yc[ix] = xr[ix];
+    for (int ox = left + W; ox < OW; ++ox) yr[ox] = xr[reflect(ox - left, W)];
+  }
+}
+
+__kernel __attribute__((reqd_work_group_size(1, 1, 1))) void pad_reflect_adjoint_rows(long rows, int chunk,
+                                                                                      __global const float* g, int H,
+                                                                                      int W, int left, int top, int OH,
+                                                                                      int OW, __global float* gx) {
+  long r0 = (long)get_global_id(0) * chunk;
+  long r1 = min(r0 + chunk, rows);
+  for (long r = r0; r < r1; ++r) {
+    long plane = r / H;
+    int iy = (int)(r % H);
+    __global float* o = gx + r * W;
+    for (int ix = 0; ix < W; ++ix) o[ix] = 0.f;
+    // padded rows reading input row iy: iy + top, and pad rows (above: [0, top), below: [top + H, OH))
+    for (int k = -1; k < OH - H; ++k) {
+      int oy = k < 0 ? iy + top : (k < top ? k : H + k);
+      if (k >= 0 && reflect(oy - top, H) != iy) continue;
+      __global const float* gr = g + (plane * OH + oy) * OW;
+      __global const float* gc = gr + left;
+      for (int ix = 0; ix < W; ++ix) o[ix] += gc[ix];
+      for (int ox = 0; ox < left; ++ox) o[reflect(ox - left, W)] += gr[ox];
+      for (int ox = left + W; ox < OW; ++ox) o[reflect(ox - left, W)] += gr[ox];
+    }
+  }
+}
+
 // Bilinear x2, align_corners=False: source coordinate max((o + 0.5) / 2 - 0.5, 0).
 inline void taps(int o, int n, int* i0, int* i1, float* l) {
   float src = fmax(((float)o + 0.5f) * 0.5f - 0.5f, 0.f);

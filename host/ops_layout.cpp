@@ -69,10 +69,17 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
 Tensor pad_reflect_impl(const Tensor& x, int left, int right, int top, int bottom) {
   int H = int(x.dim(2)), W = int(x.dim(3)), OH = H + top + bottom, OW = W + left + right;
   Tensor y = Tensor::empty({x.dim(0), x.dim(1), OH, OW});
-  long total = long(y.numel());
-  auto [global, local, chunk] = elementwise_launch(total);
-  launch(Runtime::get().kernel("resample", "pad_reflect"), {global}, {local}, total, chunk, x.mem(), H, W, left, top,
-         OH, OW, y.mem());
+  if (cpu_rows()) {
+    long rows = long(x.dim(0) * x.dim(1)) * OH;
+    size_t chunk = rows_per_item(rows, std::max(1L, long(OW) / 4));
+    launch(Runtime::get().kernel("resample", "pad_reflect_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows,
+           int(chunk), x.mem(), H, W, left, top, OH, OW, y.mem());
+  } else {
+    long total = long(y.numel());
+    auto [global, local, chunk] = elementwise_launch(total);
+    launch(Runtime::get().kernel("resample", "pad_reflect"), {global}, {local}, total, chunk, x.mem(), H, W, left, top,
+           OH, OW, y.mem());
+  }
   return record(y, "pad_reflect", {x}, [=](const Tensor& g, const std::vector<bool>&) {
     return std::vector<Tensor>{pad_reflect_adjoint(g, left, right, top, bottom, H, W)};
   });
@@ -81,10 +88,17 @@ Tensor pad_reflect_impl(const Tensor& x, int left, int right, int top, int botto
 Tensor pad_reflect_adjoint(const Tensor& g, int left, int right, int top, int bottom, int H, int W) {
   int OH = int(g.dim(2)), OW = int(g.dim(3));
   Tensor gx = Tensor::empty({g.dim(0), g.dim(1), H, W});
-  long total = long(gx.numel());
-  auto [global, local, chunk] = elementwise_launch(total);
-  launch(Runtime::get().kernel("resample", "pad_reflect_adjoint"), {global}, {local}, total, chunk, g.mem(), H, W, left,
-         top, OH, OW, gx.mem());
+  if (cpu_rows()) {
+    long rows = long(g.dim(0) * g.dim(1)) * H;
+    size_t chunk = rows_per_item(rows, std::max(1L, long(OW) / 2));
+    launch(Runtime::get().kernel("resample", "pad_reflect_adjoint_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1},
+           rows, int(chunk), g.mem(), H, W, left, top, OH, OW, gx.mem());
+  } else {
+    long total = long(gx.numel());
+    auto [global, local, chunk] = elementwise_launch(total);
+    launch(Runtime::get().kernel("resample", "pad_reflect_adjoint"), {global}, {local}, total, chunk, g.mem(), H, W,
+           left, top, OH, OW, gx.mem());
+  }
   return record(gx, "pad_reflect_adjoint", {g}, [=](const Tensor& gg, const std::vector<bool>&) {
     return std::vector<Tensor>{pad_reflect_impl(gg, left, right, top, bottom)};
   });
