@@ -69,6 +69,25 @@ Tensor feature_matching(const std::vector<Tensor>& fa, const std::vector<Tensor>
   return scale(s, 1.f / float(fa.size()));
 }
 
+// feature_matching for row groups of one D call against targets with the same row order: term g
+// is (1/7) sum_l mean |f_l(a) - f_l(b)| over rows [r0, r0 + n) of group g (no copies of the
+// feature maps: per-row sums, then the groups' slices of those).
+std::vector<Tensor> feature_matching_groups(const std::vector<Tensor>& fa, const std::vector<Tensor>& fb,
+                                            const std::vector<std::pair<int, int>>& groups) {
+  std::vector<Tensor> s(groups.size());
+  for (size_t l = 0; l < fa.size(); ++l) {
+    Tensor per_row = sum(abs(sub(fa[l], fb[l].detach())), {1, 2, 3});
+    const double row_numel = double(fa[l].numel() / fa[l].dim(0));
+    for (size_t g = 0; g < groups.size(); ++g) {
+      auto [r0, n] = groups[g];
+      Tensor t = scale(sum_all(narrow(per_row, 0, r0, n)), float(1.0 / (row_numel * n)));
+      s[g] = s[g].defined() ? add(s[g], t) : t;
+    }
+  }
+  for (Tensor& t : s) t = scale(t, 1.f / float(fa.size()));
+  return s;
+}
+
 Tensor ages_tensor(const std::vector<float>& a) { return Tensor::from_host(a, {int64_t(a.size()), 1}); }
 Tensor exp_tensor(const std::vector<float>& label, int rows) {
   std::vector<float> e;
@@ -102,16 +121,13 @@ void generator_branches(const Model& m, const TrainBatch& b, const std::vector<f
   std::vector<float> L = b.label, L_half(L.begin(), L.begin() + (B / 2) * 30);
   std::vector<float> own_age;
   for (int r = 0; r < B; ++r) own_age.push_back(L[size_t(r) * 30 + 29]);
-  DCall d_real_half, d_real_swap;
+  DCall d_real, d_real_half;
   {
     NoGrad ng;  // real features are targets; both sets from one D call (rows: X's first half | Y)
     std::vector<float> l2 = L_half;
     l2.insert(l2.end(), L.begin(), L.end());
-    DCall both = run_d(m, concat({first_half(X), Y}, 0), l2, true);
-    for (const Tensor& f : both.feats) {
-      d_real_half.feats.push_back(narrow(f, 0, 0, B / 2));
-      d_real_swap.feats.push_back(narrow(f, 0, B / 2, B));
-    }
+    d_real = run_d(m, concat({first_half(X), Y}, 0), l2, true);
+    for (const Tensor& f : d_real.feats) d_real_half.feats.push_back(narrow(f, 0, 0, B / 2));
   }
   const Tensor Xh = first_half(X);
   {
@@ -123,19 +139,17 @@ void generator_branches(const Model& m, const TrainBatch& b, const std::vector<f
     std::vector<float> l2 = L_half;
     l2.insert(l2.end(), L.begin(), L.end());
     DCall d = run_d(m, both, l2, true);
-    auto part = [&](int r0, int n) {
-      DCall s{narrow(d.pe, 0, r0, n), narrow(d.pa, 0, r0, n), {}};
-      for (const Tensor& f : d.feats) s.feats.push_back(narrow(f, 0, r0, n));
-      return s;
-    };
+    auto part = [&](int r0, int n) { return DCall{narrow(d.pe, 0, r0, n), narrow(d.pa, 0, r0, n), {}}; };
     DCall d_rec = part(0, B / 2), d_mix = part(B / 2, B);
+    // the fakes' rows (rec | mix) line up with the real targets' (X's first half | Y)
+    std::vector<Tensor> fm = feature_matching_groups(d.feats, d_real.feats, {{0, B / 2}, {B / 2, B}});
     t["G_L1"] = l1_loss(ch(rec, 0), ch(Xh, 0));
     t["G_L1_dpmap"] = l1_loss(ch(rec, 1), ch(Xh, 1));
     t["G_GAN_rec"] = scale(gan(d_rec, -1.f), 0.25f);
-    t["G_FM"] = scale(feature_matching(d_rec.feats, d_real_half.feats), 20.f);
+    t["G_FM"] = scale(fm[0], 20.f);
     t["G_L1_mix"] = l1_loss(ch(mix, 0), ch(Y, 0));
     t["G_GAN_mix"] = scale(gan(d_mix, -1.f), 0.5f);
-    t["G_FM_mix"] = scale(feature_matching(d_mix.feats, d_real_swap.feats), 20.f);
+    t["G_FM_mix"] = scale(fm[1], 20.f);
     done(t, {}, {});
   }
   {
