@@ -10,9 +10,12 @@
 #include <string>
 #include <unistd.h>
 
+#include "twin_io.h"
 #include "semm/model.h"
 
 using namespace semm;
+using semm::bench::json_num;
+using semm::bench::run;
 namespace fs = std::filesystem;
 
 namespace {
@@ -22,19 +25,6 @@ double now_ms() {
 void write_f32(const std::string& p, const std::vector<float>& v) {
   std::ofstream f(p, std::ios::binary);
   f.write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 4));
-}
-std::string run(const std::string& cmd) {
-  std::string out;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return out;
-  char buf[4096];
-  while (fgets(buf, sizeof buf, p)) out += buf;
-  pclose(p);
-  return out;
-}
-double json_num(const std::string& s, const std::string& key) {
-  auto p = s.find("\"" + key + "\":");
-  return p == std::string::npos ? NAN : std::atof(s.c_str() + p + key.size() + 3);
 }
 }  // namespace
 

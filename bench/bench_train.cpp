@@ -12,30 +12,16 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include "twin_io.h"
 #include "semm/expressions.h"
 #include "semm/trainer.h"
 
 using namespace semm;
+using semm::bench::json_num;
+using semm::bench::run;
 namespace fs = std::filesystem;
 
 namespace {
-// (the same popen / JSON-number helpers as bench_model.cpp)
-std::string run(const std::string& cmd) {
-  std::string out;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return out;
-  char buf[4096];
-  while (fgets(buf, sizeof buf, p)) out += buf;
-  pclose(p);
-  return out;
-}
-double json_num(const std::string& s, const std::string& key) {
-  auto p = s.find("\"" + key + "\":");
-  if (p == std::string::npos) return NAN;
-  const char* v = s.c_str() + p + key.size() + 3;
-  while (*v == ' ') ++v;
-  return std::string(v, 4) == "null" ? NAN : std::atof(v);
-}
 double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 TrainBatch random_batch(int pairs, Rng& rng) {
   int B = 2 * pairs;

@@ -245,33 +245,36 @@ inline float fir_point(__global const float* xp, int H, int W, __global const fl
   return s;
 }
 
+// For each tap (ky, kx) whose input row exists: w = its weight, xr = the input row, u = the
+// input column of the block's first output; BODY accumulates.
+#define FIR_TAPS(BODY)                                                 \
+  _Pragma("unroll") for (int ky = 0; ky < FIR_KH; ++ky) {              \
+    int t = oy * FIR_DOWN + ky - py0;                                  \
+    if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;                   \
+    int iy = FIR_UP == 2 ? t >> 1 : t;                                 \
+    if (iy >= H) continue;                                             \
+    __global const float* xr = xp + iy * W;                            \
+    _Pragma("unroll") for (int kx = 0; kx < FIR_KW; ++kx) {            \
+      const float w = kk[ky * FIR_KW + kx];                            \
+      const int u = ox * FIR_DOWN + kx - px0;                          \
+      BODY                                                             \
+    }                                                                  \
+  }
+
 // Four consecutive outputs from ox, every read inside the row (the caller checks): the same
 // tap order as the 16-wide blocks, for the stretch between them and the row end.
 inline float4 fir_block4(__global const float* xp, int H, int W, __global const float* kk, int px0, int py0, int oy,
                          int ox, int kh, int kw, int up, int down) {
   float4 acc = (float4)(0.f);
   float2 ev = (float2)(0.f), od = (float2)(0.f);
-#pragma unroll
-  for (int ky = 0; ky < FIR_KH; ++ky) {
-    int t = oy * FIR_DOWN + ky - py0;
-    if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;
-    int iy = FIR_UP == 2 ? t >> 1 : t;
-    if (iy >= H) continue;
-    __global const float* xr = xp + iy * W;
-#pragma unroll
-    for (int kx = 0; kx < FIR_KW; ++kx) {
-      float w = kk[ky * FIR_KW + kx];
-      int u = ox * FIR_DOWN + kx - px0;
-      if (FIR_UP == 2) {
-        if (u & 1) od += w * vload2(0, xr + ((u + 1) >> 1));
-        else ev += w * vload2(0, xr + (u >> 1));
-      } else if (FIR_DOWN == 2) {
-        acc += w * vload8(0, xr + u).even;
-      } else {
-        acc += w * vload4(0, xr + u);
-      }
-    }
-  }
+  FIR_TAPS(if (FIR_UP == 2) {
+    if (u & 1) od += w * vload2(0, xr + ((u + 1) >> 1));
+    else ev += w * vload2(0, xr + (u >> 1));
+  } else if (FIR_DOWN == 2) {
+    acc += w * vload8(0, xr + u).even;
+  } else {
+    acc += w * vload4(0, xr + u);
+  })
   if (FIR_UP == 2) acc = (float4)(ev.s0, od.s0, ev.s1, od.s1);
   return acc;
 }
@@ -297,6 +300,7 @@ inline float4 fir_block4(__global const float* xp, int H, int W, __global const 
   if (FIR_UP == 2)                                                                                               \
     acc = (float16)(ev.s0, od.s0, ev.s1, od.s1, ev.s2, od.s2, ev.s3, od.s3, ev.s4, od.s4, ev.s5, od.s5, ev.s6, \
                     od.s6, ev.s7, od.s7);
+
 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows, int chunk, __global const float* x,
                                                                       int H, int W, __global const float* kk, int kh,
@@ -333,23 +337,8 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
     for (; ox + 64 <= OW && ox + 48 < hi; ox += 64) {
       float16 a0 = (float16)(0.f), a1 = a0, a2 = a0, a3 = a0;
       float8 e0 = (float8)(0.f), e1 = e0, e2 = e0, e3 = e0, o0 = e0, o1 = e0, o2 = e0, o3 = e0;
-#pragma unroll
-      for (int ky = 0; ky < FIR_KH; ++ky) {
-        int t = oy * FIR_DOWN + ky - py0;
-        if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;
-        int iy = FIR_UP == 2 ? t >> 1 : t;
-        if (iy >= H) continue;
-        __global const float* xr = xp + iy * W;
-#pragma unroll
-        for (int kx = 0; kx < FIR_KW; ++kx) {
-          const float w = kk[ky * FIR_KW + kx];
-          const int u = ox * FIR_DOWN + kx - px0;
-          FIR_TAP16(a0, e0, o0, u)
-          FIR_TAP16(a1, e1, o1, u + BSTEP)
-          FIR_TAP16(a2, e2, o2, u + 2 * BSTEP)
-          FIR_TAP16(a3, e3, o3, u + 3 * BSTEP)
-        }
-      }
+      FIR_TAPS(FIR_TAP16(a0, e0, o0, u) FIR_TAP16(a1, e1, o1, u + BSTEP) FIR_TAP16(a2, e2, o2, u + 2 * BSTEP)
+                   FIR_TAP16(a3, e3, o3, u + 3 * BSTEP))
       FIR_INTERLEAVE(a0, e0, o0)
       FIR_INTERLEAVE(a1, e1, o1)
       FIR_INTERLEAVE(a2, e2, o2)
@@ -362,20 +351,7 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
     for (; ox + 16 <= OW && ox < hi; ox += 16) {
       float16 a0 = (float16)(0.f);
       float8 e0 = (float8)(0.f), o0 = e0;
-#pragma unroll
-      for (int ky = 0; ky < FIR_KH; ++ky) {
-        int t = oy * FIR_DOWN + ky - py0;
-        if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;
-        int iy = FIR_UP == 2 ? t >> 1 : t;
-        if (iy >= H) continue;
-        __global const float* xr = xp + iy * W;
-#pragma unroll
-        for (int kx = 0; kx < FIR_KW; ++kx) {
-          const float w = kk[ky * FIR_KW + kx];
-          const int u = ox * FIR_DOWN + kx - px0;
-          FIR_TAP16(a0, e0, o0, u)
-        }
-      }
+      FIR_TAPS(FIR_TAP16(a0, e0, o0, u))
       FIR_INTERLEAVE(a0, e0, o0)
       vstore16(a0, 0, yr + ox);
     }
