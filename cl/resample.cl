@@ -215,14 +215,9 @@ __kernel void transpose01(long total, int chunk, __global const float* x, int A,
 
 // ---- CPU-shaped row kernels: one work-item owns whole output rows. ----
 
-// The host builds this part with -DFIR_KH/KW/UP/DOWN (taps and factors as constants: unrolled
-// loops, no branches on them); without them they are the kernel arguments.
-#ifndef FIR_KH
-#define FIR_KH kh
-#define FIR_KW kw
-#define FIR_UP up
-#define FIR_DOWN down
-#endif
+// fir_rows exists only in the builds the host makes with -DFIR_KH/KW/UP/DOWN (taps and factors
+// as constants: unrolled loops, no branches on them).
+#ifdef FIR_KH
 
 // One upfirdn2d output (oy, ox) of a plane, every bound checked: the row ends.
 inline float fir_point(__global const float* xp, int H, int W, __global const float* kk, int kh, int kw, int up,
@@ -231,13 +226,13 @@ inline float fir_point(__global const float* xp, int H, int W, __global const fl
 #pragma unroll
   for (int ky = 0; ky < FIR_KH; ++ky) {
     int t = oy * FIR_DOWN + ky - py0;
-    if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;
+    if (t < 0 || (t & (FIR_UP - 1))) continue;  // up 2: odd rows of the zero-inserted input
     int iy = FIR_UP == 2 ? t >> 1 : t;
     if (iy >= H) continue;
 #pragma unroll
     for (int kx = 0; kx < FIR_KW; ++kx) {
       int u = ox * FIR_DOWN + kx - px0;
-      if (u < 0 || (FIR_UP == 2 && (u & 1))) continue;
+      if (u < 0 || (u & (FIR_UP - 1))) continue;
       int ix = FIR_UP == 2 ? u >> 1 : u;
       if (ix < W) s += kk[ky * FIR_KW + kx] * xp[iy * W + ix];
     }
@@ -250,7 +245,7 @@ inline float fir_point(__global const float* xp, int H, int W, __global const fl
 #define FIR_TAPS(BODY)                                                 \
   _Pragma("unroll") for (int ky = 0; ky < FIR_KH; ++ky) {              \
     int t = oy * FIR_DOWN + ky - py0;                                  \
-    if (t < 0 || (FIR_UP == 2 && (t & 1))) continue;                   \
+    if (t < 0 || (t & (FIR_UP - 1))) continue;                         \
     int iy = FIR_UP == 2 ? t >> 1 : t;                                 \
     if (iy >= H) continue;                                             \
     __global const float* xr = xp + iy * W;                            \
@@ -360,6 +355,8 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
     for (; ox < OW; ++ox) yr[ox] = fir_point(xp, H, W, kk, FIR_KH, FIR_KW, FIR_UP, FIR_DOWN, px0, py0, oy, ox);
   }
 }
+
+#endif  // FIR_KH
 
 // Interior blocks of 8 input columns (16 outputs): even outputs 2i take 0.25 x[i-1] + 0.75 x[i],
 // odd ones 0.75 x[i] + 0.25 x[i+1] (the taps' weights, exactly); the row ends use taps().
