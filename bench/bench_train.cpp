@@ -117,6 +117,7 @@ int main(int argc, char** argv) {
     // the twin: the same weights (after our steps), its own random batch of the same size, fresh noise
     double t_it = NAN, t_peak = NAN;
     if (have_torch) {
+      rt.empty_cache();  // the pool's cached buffers back to the system: the twin needs the memory
       fs::create_directories(dir);
       const std::string w = (dir / "w.safetensors").string();
       m.save(w);

@@ -1,5 +1,6 @@
 #include "semm/losses.h"
 
+#include <algorithm>
 #include <functional>
 #include <stdexcept>
 
@@ -88,6 +89,54 @@ std::vector<Tensor> feature_matching_groups(const std::vector<Tensor>& fa, const
   return s;
 }
 
+// rows [r0, r0 + n) of each tensor
+std::vector<Tensor> rows_of(const std::vector<Tensor>& ts, int r0, int n) {
+  std::vector<Tensor> out;
+  for (const Tensor& t : ts) out.push_back(narrow(t, 0, r0, n));
+  return out;
+}
+
+// Rows per batched network call: one call over more rows is faster (larger kernels) but its
+// backward temporaries grow with them; D-step calls over all 9B/2 rows at once ran the paper
+// config's 8-pair step out of host memory (24 GB), and a merged rec + mix G branch of 3B/2 rows
+// is kept to small batches.
+constexpr int kBatchedRows = 24;
+constexpr int kMergedRows = 12;
+
+Tensor decode_rows(const Model& m, const Latent& z) {
+  const int R = int(z.sp.dim(0));
+  if (R <= kBatchedRows) return m.decode(z);
+  std::vector<Tensor> parts;
+  for (int r0 = 0; r0 < R; r0 += kBatchedRows) {
+    const int n = std::min(kBatchedRows, R - r0);
+    parts.push_back(m.decode({narrow(z.sp, 0, r0, n), narrow(z.gl, 0, r0, n)}));
+  }
+  return concat(parts, 0);
+}
+Latent encode_rows(const Model& m, const Tensor& x) {
+  const int R = int(x.dim(0));
+  if (R <= kBatchedRows) return m.encode(x);
+  std::vector<Tensor> sp, gl;
+  for (int r0 = 0; r0 < R; r0 += kBatchedRows) {
+    Latent z = m.encode(narrow(x, 0, r0, std::min(kBatchedRows, R - r0)));
+    sp.push_back(z.sp), gl.push_back(z.gl);
+  }
+  return {concat(sp, 0), concat(gl, 0)};
+}
+// D logits of every row (no features), in calls of at most kBatchedRows rows
+DCall run_d_rows(const Model& m, const Tensor& x, const std::vector<float>& label) {
+  const int R = int(x.dim(0));
+  if (R <= kBatchedRows) return run_d(m, x, label, false);
+  std::vector<Tensor> pe, pa;
+  for (int r0 = 0; r0 < R; r0 += kBatchedRows) {
+    const int n = std::min(kBatchedRows, R - r0);
+    std::vector<float> l(label.begin() + size_t(r0) * 30, label.begin() + size_t(r0 + n) * 30);
+    DCall d = run_d(m, narrow(x, 0, r0, n), l, false);
+    pe.push_back(d.pe), pa.push_back(d.pa);
+  }
+  return {concat(pe, 0), concat(pa, 0), {}};
+}
+
 Tensor ages_tensor(const std::vector<float>& a) { return Tensor::from_host(a, {int64_t(a.size()), 1}); }
 Tensor exp_tensor(const std::vector<float>& label, int rows) {
   std::vector<float> e;
@@ -127,30 +176,51 @@ void generator_branches(const Model& m, const TrainBatch& b, const std::vector<f
     std::vector<float> l2 = L_half;
     l2.insert(l2.end(), L.begin(), L.end());
     d_real = run_d(m, concat({first_half(X), Y}, 0), l2, true);
-    for (const Tensor& f : d_real.feats) d_real_half.feats.push_back(narrow(f, 0, 0, B / 2));
+    d_real_half.feats = rows_of(d_real.feats, 0, B / 2);
   }
   const Tensor Xh = first_half(X);
-  {
-    // rec and mix share one decoder call and one D call (rows: rec B/2 | mix B)
+  // rec and mix: one decoder call and one D call for both (rows: rec B/2 | mix B) when that is
+  // at most kMergedRows rows, else one branch each (larger merged calls raise the peak memory)
+  auto rec_mix = [&](bool with_rec, bool with_mix) {
     Terms t;
-    Latent zm = m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B));
-    Tensor both = m.decode({concat({first_half(z.sp), zm.sp}, 0), concat({first_half(z.gl), zm.gl}, 0)});
-    Tensor rec = narrow(both, 0, 0, B / 2), mix = narrow(both, 0, B / 2, B);
-    std::vector<float> l2 = L_half;
-    l2.insert(l2.end(), L.begin(), L.end());
-    DCall d = run_d(m, both, l2, true);
+    std::vector<Tensor> sp, gl;
+    std::vector<float> l2;
+    if (with_rec) sp.push_back(first_half(z.sp)), gl.push_back(first_half(z.gl)), l2 = L_half;
+    if (with_mix) {
+      Latent zm = m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B));
+      sp.push_back(zm.sp), gl.push_back(zm.gl);
+      l2.insert(l2.end(), L.begin(), L.end());
+    }
+    Tensor out = m.decode({concat(sp, 0), concat(gl, 0)});
+    DCall d = run_d(m, out, l2, true);
     auto part = [&](int r0, int n) { return DCall{narrow(d.pe, 0, r0, n), narrow(d.pa, 0, r0, n), {}}; };
-    DCall d_rec = part(0, B / 2), d_mix = part(B / 2, B);
-    // the fakes' rows (rec | mix) line up with the real targets' (X's first half | Y)
-    std::vector<Tensor> fm = feature_matching_groups(d.feats, d_real.feats, {{0, B / 2}, {B / 2, B}});
-    t["G_L1"] = l1_loss(ch(rec, 0), ch(Xh, 0));
-    t["G_L1_dpmap"] = l1_loss(ch(rec, 1), ch(Xh, 1));
-    t["G_GAN_rec"] = scale(gan(d_rec, -1.f), 0.25f);
-    t["G_FM"] = scale(fm[0], 20.f);
-    t["G_L1_mix"] = l1_loss(ch(mix, 0), ch(Y, 0));
-    t["G_GAN_mix"] = scale(gan(d_mix, -1.f), 0.5f);
-    t["G_FM_mix"] = scale(fm[1], 20.f);
+    // the fakes' rows line up with the real targets' (X's first half | Y)
+    std::vector<Tensor> fm;
+    if (with_rec && with_mix) fm = feature_matching_groups(d.feats, d_real.feats, {{0, B / 2}, {B / 2, B}});
+    else if (with_rec) fm = feature_matching_groups(d.feats, d_real_half.feats, {{0, B / 2}});
+    else fm = feature_matching_groups(d.feats, rows_of(d_real.feats, B / 2, B), {{0, B}});
+    int r0 = 0;
+    if (with_rec) {
+      Tensor rec = narrow(out, 0, 0, B / 2);
+      t["G_L1"] = l1_loss(ch(rec, 0), ch(Xh, 0));
+      t["G_L1_dpmap"] = l1_loss(ch(rec, 1), ch(Xh, 1));
+      t["G_GAN_rec"] = scale(gan(part(0, B / 2), -1.f), 0.25f);
+      t["G_FM"] = scale(fm[0], 20.f);
+      r0 = B / 2;
+    }
+    if (with_mix) {
+      Tensor mix = narrow(out, 0, r0, B);
+      t["G_L1_mix"] = l1_loss(ch(mix, 0), ch(Y, 0));
+      t["G_GAN_mix"] = scale(gan(part(r0, B), -1.f), 0.5f);
+      t["G_FM_mix"] = scale(fm.back(), 20.f);
+    }
     done(t, {}, {});
+  };
+  if (B / 2 + B <= kMergedRows) {
+    rec_mix(true, true);
+  } else {
+    rec_mix(true, false);
+    rec_mix(false, true);
   }
   {
     Tensor mix_age = m.decode(m.transform_age(z, ages_tensor(random_age)));
@@ -243,23 +313,24 @@ LossTerms discriminator_losses(const Model& m, const TrainBatch& b, const std::v
   if (B % 2 || int(random_age.size()) != B) throw std::invalid_argument("discriminator_losses: even batch and B ages");
   const Tensor& X = b.real;
   std::vector<float> L = b.label, L_half(L.begin(), L.begin() + (B / 2) * 30);
-  // The fakes in one decoder call and every D evaluation in one discriminator call (the
-  // networks act per sample: the same values as separate calls, in fewer and larger kernels).
+  // The fakes in one decoder call and every D evaluation in one discriminator call, split into
+  // calls of at most kBatchedRows rows (the networks act per sample: the same values as separate
+  // calls, in fewer and larger kernels).
   // Rows: real X (B) | rec (B/2) | mix (B) | mix_age (B) | mix_seg (B).
   Tensor fakes;
   {
     NoGrad ng;  // fakes from frozen E / G / T
-    Latent both = m.encode(concat({X, concat({ch(X, 0), swap_pairs(ch(X, 1))}, 1)}, 0));
+    Latent both = encode_rows(m, concat({X, concat({ch(X, 0), swap_pairs(ch(X, 1))}, 1)}, 0));
     Latent z{narrow(both.sp, 0, 0, B), narrow(both.gl, 0, 0, B)};
     Latent zs{narrow(both.sp, 0, B, B), narrow(both.gl, 0, B, B)};
     Latent mix = m.transform_expression({swap_pairs(z.sp), swap_pairs(z.gl)}, exp_tensor(L, B));
     Latent mix_age = m.transform_age(z, ages_tensor(random_age));
-    fakes = m.decode({concat({first_half(z.sp), mix.sp, mix_age.sp, zs.sp}, 0),
-                      concat({first_half(z.gl), mix.gl, mix_age.gl, zs.gl}, 0)});
+    fakes = decode_rows(m, {concat({first_half(z.sp), mix.sp, mix_age.sp, zs.sp}, 0),
+                            concat({first_half(z.gl), mix.gl, mix_age.gl, zs.gl}, 0)});
   }
   std::vector<float> all_labels = L;
   for (const auto& part : {L_half, L, with_ages(L, random_age), L}) all_labels.insert(all_labels.end(), part.begin(), part.end());
-  DCall d = run_d(m, concat({X, fakes}, 0), all_labels, false);
+  DCall d = run_d_rows(m, concat({X, fakes}, 0), all_labels);
   int row = 0;
   auto rows = [&](int n) {
     DCall s{narrow(d.pe, 0, row, n), narrow(d.pa, 0, row, n), {}};
