@@ -358,6 +358,16 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
 
 #endif  // FIR_KH
 
+// One output of bilinear2x_rows: column ox of the output row between input rows a and b.
+inline float bilinear_point(__global const float* a, __global const float* b, int W, float ly, int ox) {
+  int x0, x1;
+  float lx;
+  taps(ox, W, &x0, &x1, &lx);
+  float top = (1.f - lx) * a[x0] + lx * a[x1];
+  float bot = (1.f - lx) * b[x0] + lx * b[x1];
+  return (1.f - ly) * top + ly * bot;
+}
+
 // Interior blocks of 8 input columns (16 outputs): even outputs 2i take 0.25 x[i-1] + 0.75 x[i],
 // odd ones 0.75 x[i] + 0.25 x[i+1] (the taps' weights, exactly); the row ends use taps().
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_rows(long rows, int chunk,
@@ -378,12 +388,7 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_rows(lon
     int ox = 0;
     for (; ox < OW; ++ox) {
       if (ox >= 2 && (ox & 1) == 0 && (ox >> 1) + 9 <= W) break;  // a vector block can start here
-      int x0, x1;
-      float lx;
-      taps(ox, W, &x0, &x1, &lx);
-      float top = (1.f - lx) * a[x0] + lx * a[x1];
-      float bot = (1.f - lx) * b[x0] + lx * b[x1];
-      o[ox] = (1.f - ly) * top + ly * bot;
+      o[ox] = bilinear_point(a, b, W, ly, ox);
     }
     for (; ox < OW && ox >= 2 && (ox >> 1) + 9 <= W; ox += 16) {
       const int i = ox >> 1;
@@ -396,12 +401,7 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_rows(lon
                0, o + ox);
     }
     for (; ox < OW; ++ox) {
-      int x0, x1;
-      float lx;
-      taps(ox, W, &x0, &x1, &lx);
-      float top = (1.f - lx) * a[x0] + lx * a[x1];
-      float bot = (1.f - lx) * b[x0] + lx * b[x1];
-      o[ox] = (1.f - ly) * top + ly * bot;
+      o[ox] = bilinear_point(a, b, W, ly, ox);
     }
   }
 }

@@ -88,9 +88,11 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   const size_t block_bytes = size_t(kRO) * INC * 9 * sizeof(float);
   const int ngroups = int(cdiv(size_t(OB), std::max<size_t>(1, kL2Budget / block_bytes)));
   const int G = int(cdiv(size_t(OB), size_t(ngroups)));
-  rt.set_profile_tag("N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
-                     std::to_string(H) + "x" + std::to_string(W) + (flip ? " bwd_data" : "") +
-                     (wpad == 1 ? " s2" : "") + " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W));
+  rt.set_profile_tag([&] {
+    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
+           std::to_string(H) + "x" + std::to_string(W) + (flip ? " bwd_data" : "") + (wpad == 1 ? " s2" : "") +
+           " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W);
+  });
   // segments per work-item: at least ~kMinCiPerItem in-channel passes of work each
   // (stride 1 only: measured slower for the stride-2 build, e.g. 32 -> 64 at 257^2: 55 vs 103 GFLOP/s)
   const int spw = wpad == 1 ? 1 : int(std::max<size_t>(1, std::min<size_t>(S, cdiv(kMinCiPerItem, size_t(INC)))));
@@ -121,9 +123,10 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   const size_t len = size_t(O) * C * 9;
   BufferPtr part;
   if (nchunks > 1) part = rt.alloc(size_t(nchunks) * len * sizeof(float));
-  rt.set_profile_tag("N" + std::to_string(N) + " " + std::to_string(C) + "->" + std::to_string(O) + " " +
-                     std::to_string(H) + "x" + std::to_string(W) + (wpad == 1 ? " s2" : "") +
-                     " gflop=" + std::to_string(2e-9 * 9 * N * C * O * H * W));
+  rt.set_profile_tag([&] {
+    return "N" + std::to_string(N) + " " + std::to_string(C) + "->" + std::to_string(O) + " " + std::to_string(H) +
+           "x" + std::to_string(W) + (wpad == 1 ? " s2" : "") + " gflop=" + std::to_string(2e-9 * 9 * N * C * O * H * W);
+  });
   launch(kbw, {cdiv(size_t(O), kRW), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
          pch, pchunks, cc, xp, gyp->mem(), nchunks > 1 ? part->mem() : gw);
   if (nchunks > 1) launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));

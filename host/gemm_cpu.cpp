@@ -58,8 +58,10 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   cl_kernel kmm = rt.kernel("gemm_cpu", "gemm_micro", options());
 
   const int M = d.M, N = d.N, K = d.K;
-  const std::string tag = "M" + std::to_string(M) + " N" + std::to_string(N) + " K" + std::to_string(K) + " b" +
-                          std::to_string(d.batch) + (d.ta ? " ta" : "") + (d.tb ? " tb" : "");
+  auto tag = [&] {
+    return "M" + std::to_string(M) + " N" + std::to_string(N) + " K" + std::to_string(K) + " b" +
+           std::to_string(d.batch) + (d.ta ? " ta" : "") + (d.tb ? " tb" : "");
+  };
   const int mblocks = int(cdiv(size_t(M), kRM));
   const size_t nblocks_all = cdiv(size_t(N), kNB);
   const int batchA = d.strideA == 0 ? 1 : d.batch;

@@ -56,7 +56,7 @@ void binary_raw(int op, const Tensor& a, const Tensor& b, const Tensor& out, flo
   auto [yn, yc, ys] = strides(y);
   long n = long(out.numel());
   auto& rt = Runtime::get();
-  rt.set_profile_tag("op" + std::to_string(op) + " n" + std::to_string(n));
+  rt.set_profile_tag([&] { return "op" + std::to_string(op) + " n" + std::to_string(n); });
   if (rt.flavor() == KernelFlavor::Cpu && o.s >= 64) {
     // whole planes per work-item: contiguous, vectorisable inner loops
     long planes = long(o.n * o.c);
@@ -99,7 +99,7 @@ std::tuple<size_t, size_t, int> elementwise_launch(long n) {
 }
 void unary_raw(int op, const Tensor& x, const Tensor& y, float a, float b) {
   long n = long(y.numel());
-  Runtime::get().set_profile_tag("op" + std::to_string(op) + " n" + std::to_string(n));
+  Runtime::get().set_profile_tag([&] { return "op" + std::to_string(op) + " n" + std::to_string(n); });
   auto [global, local, chunk] = elementwise_launch(n);
   launch(Runtime::get().kernel("elementwise", "unary"), {global}, {local}, op, n, chunk, x.mem(), y.mem(), a, b);
 }

@@ -42,9 +42,10 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
     if (!corr) std::reverse(kk.begin(), kk.end());
     long rows = long(x.dim(0) * x.dim(1)) * OH;
     size_t chunk = rows_per_item(rows, std::max(1L, long(OW) / 4));  // vector blocks: ~64K outputs per item
-    Runtime::get().set_profile_tag("NC" + std::to_string(x.dim(0) * x.dim(1)) + " " + std::to_string(H) + "x" +
-                                   std::to_string(W) + " k" + std::to_string(kh) + " up" + std::to_string(up) + " down" +
-                                   std::to_string(down));
+    Runtime::get().set_profile_tag([&] {
+      return "NC" + std::to_string(x.dim(0) * x.dim(1)) + " " + std::to_string(H) + "x" + std::to_string(W) + " k" +
+             std::to_string(kh) + " up" + std::to_string(up) + " down" + std::to_string(down);
+    });
     // taps and factors as build constants (a handful of builds: the SEMM blurs and their adjoints)
     const std::string opts = "-DFIR_KH=" + std::to_string(kh) + " -DFIR_KW=" + std::to_string(kw) +
                              " -DFIR_UP=" + std::to_string(up) + " -DFIR_DOWN=" + std::to_string(down);

@@ -103,8 +103,12 @@ class Runtime {
   void record_profile(cl_kernel k, cl_event ev, const std::vector<size_t>& global);
   void print_profile() const;
   void reset_profile() { profile_.clear(); }
-  // Appended to the next launch's entry under SEMM_PROFILE=2 (e.g. which elementwise op ran).
-  void set_profile_tag(std::string tag) { if (profile_shapes_) profile_tag_ = std::move(tag); }
+  // Appended to the next launch's entry under SEMM_PROFILE=2 (e.g. which elementwise op ran);
+  // make() builds the text and runs only then (launch paths pay nothing otherwise).
+  template <class MakeTag>
+  void set_profile_tag(MakeTag&& make) {
+    if (profile_shapes_) profile_tag_ = make();
+  }
 
  private:
   explicit Runtime(const std::string& spec);
