@@ -256,6 +256,20 @@ class Worst:
         return rel
 
 
+def adam_check(opt, p, names, grads, ent, get, prefix):
+    """One Adam step with the given gradients; the parameters against the fixture's
+    <prefix>adam_after/* entries. Returns the Worst() of that comparison."""
+    for n, g in zip(names, grads):
+        p[n].grad = g
+    with torch.no_grad():
+        opt.step()
+    aw = Worst()
+    for n in ent:
+        if n.startswith(prefix + "adam_after/"):
+            aw.check(n[len(prefix):], p[n[len(prefix + "adam_after/"):]], get(n), show=False)
+    return aw
+
+
 def check_golden(d):
     man, ent, get = load_fixture(d)
     ro = man["resolved_options"]
@@ -294,14 +308,7 @@ def check_golden(d):
         w.rel, w.name = gw.rel, gw.name
     # one Adam step from zero state (T_age is in the optimizer; the fixture lists no T_age entry)
     opt_g, opt_d = optimizers(p, g_names, d_names)
-    for n, g in zip(g_names, grads):
-        p[n].grad = g
-    with torch.no_grad():
-        opt_g.step()
-    aw = Worst()
-    for n in ent:
-        if n.startswith("train_G/adam_after/"):
-            aw.check(n[len("train_G/"):], p[n[len("train_G/adam_after/"):]], get(n), show=False)
+    aw = adam_check(opt_g, p, g_names, grads, ent, get, "train_G/")
     print("  Adam (G side): worst %s rel %.2e" % (aw.name, aw.rel))
     if aw.rel > w.rel:
         w.rel, w.name = aw.rel, aw.name
@@ -336,14 +343,7 @@ def check_golden(d):
         rw.check("grad_R1/" + n, torch.zeros_like(p[n]) if g is None else g, get("train_D/grad_R1/" + n), show=False)
     print("  R1 gradients: %d D tensors; worst %s rel %.2e" % (len(d_names), rw.name, rw.rel))
     _, opt_d = optimizers(p, g_names, d_names)
-    for n, g in zip(d_names, gd):
-        p[n].grad = g
-    with torch.no_grad():
-        opt_d.step()
-    aw2 = Worst()
-    for n in ent:
-        if n.startswith("train_D/adam_after/"):
-            aw2.check(n[len("train_D/"):], p[n[len("train_D/adam_after/"):]], get(n), show=False)
+    aw2 = adam_check(opt_d, p, d_names, gd, ent, get, "train_D/")
     print("  Adam (D, lr 0.002*16/17, beta2 0.99^(16/17)): worst %s rel %.2e" % (aw2.name, aw2.rel))
     for x in (dw, rw, aw2):
         if x.rel > w.rel:
