@@ -380,31 +380,25 @@ def bench(o):
     B = X.shape[0]
     opt_g, opt_d = optimizers(p, g_names, d_names)
 
+    def timed_step(opt, loss_fn):
+        """zero_grad, loss, backward, Adam step; returns (loss, wall s, process CPU s)."""
+        c, t = time.process_time(), time.perf_counter()
+        opt.zero_grad(set_to_none=True)
+        loss = loss_fn()
+        loss.backward()
+        opt.step()
+        return loss, time.perf_counter() - t, time.process_time() - c
+
     # D step (§8.4)
     set_grad(p, g_names, False), set_grad(p, d_names, True)
-    c0, t0 = time.process_time(), time.perf_counter()
-    opt_d.zero_grad(set_to_none=True)
-    _, loss_d = discriminator_losses(net, X, Y, L, torch.rand(B, 1))
-    loss_d.backward()
-    opt_d.step()
-    c1, t1 = time.process_time(), time.perf_counter()
+    loss_d, d_s, d_c = timed_step(opt_d, lambda: discriminator_losses(net, X, Y, L, torch.rand(B, 1))[1])
     # lazy R1 step (§8.5): a second D Adam step on 16 * mean(R1)
     r1_s = r1_c = None
     if o.r1:
-        opt_d.zero_grad(set_to_none=True)
-        r1 = 16.0 * r1_penalty(net, X, L).mean()
-        r1.backward()
-        opt_d.step()
-        r1_s, r1_c = time.perf_counter() - t1, time.process_time() - c1
+        _, r1_s, r1_c = timed_step(opt_d, lambda: 16.0 * r1_penalty(net, X, L).mean())
     # G step (§8.2-§8.3): E, G, T_exp, T_age; D frozen (gradients flow through it to the fakes)
     set_grad(p, g_names, True), set_grad(p, d_names, False)
-    c2, t2 = time.process_time(), time.perf_counter()
-    opt_g.zero_grad(set_to_none=True)
-    _, loss_g = generator_losses(net, X, Y, L, torch.rand(B, 1))
-    loss_g.backward()
-    opt_g.step()
-    c3, t3 = time.process_time(), time.perf_counter()
-    g_s, d_s = t3 - t2, t1 - t0
+    loss_g, g_s, g_c = timed_step(opt_g, lambda: generator_losses(net, X, Y, L, torch.rand(B, 1))[1])
     with torch.no_grad():
         _, _, logits, _ = net.discriminate(X, L)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / (1 << 20)  # KiB on Linux -> GiB
@@ -412,7 +406,7 @@ def bench(o):
                       "iteration_s": g_s + d_s + (r1_s / 16.0 if r1_s is not None else 0.0),
                       "peak_rss_gib": peak, "torch": torch.__version__, "threads": torch.get_num_threads(),
                       "pairs": o.pairs, "config": meta.get("config", "?"),
-                      "g_step_cpu_s": c3 - c2, "d_step_cpu_s": c1 - c0, "r1_step_cpu_s": r1_c,
+                      "g_step_cpu_s": g_c, "d_step_cpu_s": d_c, "r1_step_cpu_s": r1_c,
                       "flush_denormal": not o.keep_denormals, "loss_g": float(loss_g), "loss_d": float(loss_d),
                       "d_real_logit_absmax": float(logits.abs().max())}))
     return 0

@@ -220,8 +220,8 @@ __kernel void transpose01(long total, int chunk, __global const float* x, int A,
 #ifdef FIR_KH
 
 // One upfirdn2d output (oy, ox) of a plane, every bound checked: the row ends.
-inline float fir_point(__global const float* xp, int H, int W, __global const float* kk, int kh, int kw, int up,
-                       int down, int px0, int py0, int oy, int ox) {
+inline float fir_point(__global const float* xp, int H, int W, __global const float* kk, int px0, int py0, int oy,
+                       int ox) {
   float s = 0.f;
 #pragma unroll
   for (int ky = 0; ky < FIR_KH; ++ky) {
@@ -259,7 +259,7 @@ inline float fir_point(__global const float* xp, int H, int W, __global const fl
 // Four consecutive outputs from ox, every read inside the row (the caller checks): the same
 // tap order as the 16-wide blocks, for the stretch between them and the row end.
 inline float4 fir_block4(__global const float* xp, int H, int W, __global const float* kk, int px0, int py0, int oy,
-                         int ox, int kh, int kw, int up, int down) {
+                         int ox) {
   float4 acc = (float4)(0.f);
   float2 ev = (float2)(0.f), od = (float2)(0.f);
   FIR_TAPS(if (FIR_UP == 2) {
@@ -298,9 +298,9 @@ inline float4 fir_block4(__global const float* xp, int H, int W, __global const 
 
 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows, int chunk, __global const float* x,
-                                                                      int H, int W, __global const float* kk, int kh,
-                                                                      int kw, int up, int down, int px0, int py0,
-                                                                      int OH, int OW, __global float* y) {
+                                                                      int H, int W, __global const float* kk,
+                                                                      int px0, int py0, int OH, int OW,
+                                                                      __global float* y) {
   long r0 = (long)get_global_id(0) * chunk;
   long r1 = min(r0 + chunk, rows);
   // interior: [lo, hi) for the first output of a 16-wide block (hi4: 4-wide), every read in the row
@@ -327,7 +327,7 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
     __global const float* xp = x + plane * H * W;
     __global float* yr = y + r * OW;
     int ox = 0;
-    for (; ox < OW && ox < lo; ++ox) yr[ox] = fir_point(xp, H, W, kk, FIR_KH, FIR_KW, FIR_UP, FIR_DOWN, px0, py0, oy, ox);
+    for (; ox < OW && ox < lo; ++ox) yr[ox] = fir_point(xp, H, W, kk, px0, py0, oy, ox);
     // four blocks at once: four independent FMA chains (one chain is latency-bound)
     for (; ox + 64 <= OW && ox + 48 < hi; ox += 64) {
       float16 a0 = (float16)(0.f), a1 = a0, a2 = a0, a3 = a0;
@@ -351,8 +351,8 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
       vstore16(a0, 0, yr + ox);
     }
     for (; ox + 4 <= OW && ox < hi4; ox += 4)
-      vstore4(fir_block4(xp, H, W, kk, px0, py0, oy, ox, FIR_KH, FIR_KW, FIR_UP, FIR_DOWN), 0, yr + ox);
-    for (; ox < OW; ++ox) yr[ox] = fir_point(xp, H, W, kk, FIR_KH, FIR_KW, FIR_UP, FIR_DOWN, px0, py0, oy, ox);
+      vstore4(fir_block4(xp, H, W, kk, px0, py0, oy, ox), 0, yr + ox);
+    for (; ox < OW; ++ox) yr[ox] = fir_point(xp, H, W, kk, px0, py0, oy, ox);
   }
 }
 

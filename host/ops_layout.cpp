@@ -50,7 +50,7 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
     const std::string opts = "-DFIR_KH=" + std::to_string(kh) + " -DFIR_KW=" + std::to_string(kw) +
                              " -DFIR_UP=" + std::to_string(up) + " -DFIR_DOWN=" + std::to_string(down);
     launch(Runtime::get().kernel("resample", "fir_rows", opts), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk),
-           x.mem(), H, W, taps_on_device(kk).mem(), kh, kw, up, down, px0, py0, OH, OW, y.mem());
+           x.mem(), H, W, taps_on_device(kk).mem(), px0, py0, OH, OW, y.mem());
   } else {
     long total = long(y.numel());
     auto [global, local, chunk] = elementwise_launch(total);
