@@ -153,7 +153,39 @@ void bench_elementwise(int C, int H) {
   if (selected("ew_scale_planes" + sh)) report_stream("ew_scale_planes" + sh, 2 * n, [&] { y = ops::mul(a, s); });
   if (selected("ew_bias_lrelu" + sh))
     report_stream("ew_bias_lrelu" + sh, 2 * n, [&] { y = ops::bias_lrelu(a, bias, 0.2f, std::sqrt(2.f)); });
+  if (selected("ew_scale" + sh)) report_stream("ew_scale" + sh, 2 * n, [&] { y = ops::scale(a, 0.5f); });
+  if (selected("ew_narrow_c" + sh))
+    report_stream("ew_narrow_c" + sh, n, [&] { y = ops::narrow(a, 1, 1, C / 2); });
   if (selected("ew_bilinear2x" + sh)) report_stream("ew_bilinear2x" + sh, 5 * n, [&] { y = ops::upsample_bilinear2x(a); });
+}
+
+// the layout passes of the 3x3 convolutions (CPU device only): the zero-bordered copy of a
+// stride-1 input (c32 at 256^2, batch 4), the phase split of a blurred stride-2 input (257^2),
+// and the col2im of G's transposed convolution (32 channels, 128^2 -> 257^2, k3 stride 2)
+void bench_layout() {
+  auto& rt = Runtime::get();
+  if (rt.flavor() != KernelFlavor::Cpu) return;
+  const int planes = 4 * 32;
+  auto input = [&](int H) { return Tensor::from_host(host_random(size_t(planes) * H * H, 8), {4, 32, H, H}); };
+  BufferPtr out;
+  if (selected("layout_bordered_c32_256")) {
+    Tensor x = input(256);
+    report_stream("layout_bordered_c32_256", 2.0 * x.numel() * sizeof(float),
+                  [&] { out = detail::conv3x3_bordered_copy(planes, 256, 256, 1, 256, 256, x.mem()); });
+  }
+  if (selected("layout_phase_split_c32_257")) {
+    Tensor x = input(257);
+    report_stream("layout_phase_split_c32_257", 2.0 * x.numel() * sizeof(float),
+                  [&] { out = detail::conv3x3_phase_split(planes, 257, 257, 0, 128, 128, x.mem()); });
+  }
+  if (selected("layout_col2im_s2_c32_257")) {
+    const ConvDesc d = make_conv_desc(4, 32, 257, 257, 64, 3, 3, 2, 0);  // the forward whose adjoint this is
+    const size_t ncol = size_t(4) * 32 * 9 * d.OH * d.OW;
+    Tensor col = Tensor::from_host(host_random(ncol, 9), {1, 1, 1, int(ncol)});
+    BufferPtr gx = rt.alloc(size_t(planes) * 257 * 257 * sizeof(float));
+    report_stream("layout_col2im_s2_c32_257", double(ncol + size_t(planes) * 257 * 257) * sizeof(float),
+                  [&] { detail::col2im(d, col.mem(), 0, 4, gx->mem()); });
+  }
 }
 
 // ---------------------------------------------------------------- FMA peak
@@ -428,6 +460,7 @@ int main(int argc, char** argv) {
   bench_fir("fir_blur_up2_c32_128", 4 * 32, 128, 2, 1, 2, 1);
   bench_elementwise(32, 256);
   bench_elementwise(128, 64);
+  bench_layout();
   // downsampling layers: blurred input (2*OH + 1)^2, C -> min(2C, 512), batch 4
   std::vector<L> down = {{32, 257}, {64, 129}, {128, 65}, {256, 33}, {512, 17}, {512, 9}};
   if (g_quick) down = {{32, 257}, {256, 33}};

@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
     rt.reset_peak();
     tr.step(b), tr.step(b);  // warm-up: kernel builds, pool
     rt.finish();
+    rt.reset_profile();  // SEMM_PROFILE: steady state only (warm-up launches pay first-touch page faults)
     double d = 1e30, g = 1e30, r1 = 1e30, peak_d = 0, peak_r1 = 0, peak_g = 0;
     for (int k = 0; k < reps; ++k) {
       // D step without R1, then with (R1 cost = difference), then G

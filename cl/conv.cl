@@ -85,8 +85,29 @@ __kernel void im2col_rows(long rows, int chunk, __global const float* x, long n0
   }
 }
 
+// One output element of the adjoint of im2col: its column entries added tap by tap, (ky, kx)
+// ascending (the order col2im_rows uses for every element).
+inline float col2im_point(__global const float* colg, int c, int yy, int xx, int kh, int kw, int stride, int pad,
+                          int OH, int OW) {
+  const int P = OH * OW;
+  float acc = 0.f;
+  for (int ky = 0; ky < kh; ++ky) {
+    const int ny = yy + pad - ky;
+    if (ny < 0 || ny % stride || ny / stride >= OH) continue;
+    for (int kx = 0; kx < kw; ++kx) {
+      const int nx = xx + pad - kx;
+      if (nx < 0 || nx % stride || nx / stride >= OW) continue;
+      acc += colg[((c * kh + ky) * kw + kx) * (long)P + (ny / stride) * OW + nx / stride];
+    }
+  }
+  return acc;
+}
+
 // CPU-shaped adjoint of im2col: one work-item owns the image row (g, c, y) and adds the column
 // entries that read it, tap by tap (deterministic order, no atomics).
+// Stride 2 goes in blocks of 32 outputs, 16 even and 16 odd columns: tap kx feeds the columns of
+// parity (kx + pad) & 1 from 16 consecutive column entries, so each tap is one vector add and
+// every element sums its taps in the same order as col2im_point (the block ends use it).
 __kernel void col2im_rows(long rows, int chunk, __global const float* col, long n0, int C, int H, int W, int kh, int kw,
                           int stride, int pad, int OH, int OW, __global float* gx) {
   long r0 = (long)get_global_id(0) * chunk;
@@ -98,6 +119,35 @@ __kernel void col2im_rows(long rows, int chunk, __global const float* col, long 
     int c = (int)(t % C);
     long g = t / C;
     __global float* o = gx + (((n0 + g) * C + c) * H + yy) * (long)W;
+    if (stride == 2) {
+      __global const float* colg = col + g * K * (long)P;
+      int x0 = 0;
+      for (; x0 + 32 <= W; x0 += 32) {
+        // the block is interior when every tap's 16 entries lie in [0, OW)
+        if (x0 + pad - kw + 1 < 0 || (x0 + 1 + pad) / 2 + 15 >= OW) {
+          for (int j = 0; j < 32; ++j) o[x0 + j] = col2im_point(colg, c, yy, x0 + j, kh, kw, 2, pad, OH, OW);
+          continue;
+        }
+        float16 e = (float16)(0.f), d = (float16)(0.f);
+        for (int ky = 0; ky < kh; ++ky) {
+          const int ny = yy + pad - ky;
+          if (ny < 0 || (ny & 1) || ny / 2 >= OH) continue;
+          __global const float* cr = colg + (c * kh + ky) * kw * (long)P + (ny / 2) * OW;
+          for (int kx = 0; kx < kw; ++kx, cr += P) {
+            const int q = (kx + pad) & 1;
+            const float16 v = vload16(0, cr + (x0 + q + pad - kx) / 2);
+            if (q) d += v;
+            else e += v;
+          }
+        }
+        vstore16((float16)(e.s0, d.s0, e.s1, d.s1, e.s2, d.s2, e.s3, d.s3, e.s4, d.s4, e.s5, d.s5, e.s6, d.s6, e.s7, d.s7),
+                 0, o + x0);
+        vstore16((float16)(e.s8, d.s8, e.s9, d.s9, e.sa, d.sa, e.sb, d.sb, e.sc, d.sc, e.sd, d.sd, e.se, d.se, e.sf, d.sf),
+                 0, o + x0 + 16);
+      }
+      for (; x0 < W; ++x0) o[x0] = col2im_point(colg, c, yy, x0, kh, kw, 2, pad, OH, OW);
+      continue;
+    }
     for (int xx = 0; xx < W; ++xx) o[xx] = 0.f;
     for (int ky = 0; ky < kh; ++ky) {
       int ny = yy + pad - ky;
@@ -110,10 +160,7 @@ __kernel void col2im_rows(long rows, int chunk, __global const float* col, long 
         int hiv = W - 1 + pad - kx;
         if (hiv < 0) continue;
         int hi = min(OW - 1, hiv / stride);
-        if (stride == 1)
-          for (int ox = lo; ox <= hi; ++ox) o[ox - pad + kx] += cr[ox];
-        else
-          for (int ox = lo; ox <= hi; ++ox) o[ox * stride - pad + kx] += cr[ox];
+        for (int ox = lo; ox <= hi; ++ox) o[ox * stride - pad + kx] += cr[ox];
       }
     }
   }

@@ -179,18 +179,6 @@ __kernel void bilinear2x_adjoint(long total, int chunk, __global const float* g,
   }
 }
 
-// Tensors viewed as (outer, mid, inner): dst[o, d_off + m, :] = src[o, s_off + m, :], m < len.
-__kernel void copy_block(long total, int chunk, __global const float* src, long s_mid, long s_off,
-                         __global float* dst, long d_mid, long d_off, long len, long inner) {
-  long i0 = (long)get_global_id(0) * chunk;
-  long i1 = min(i0 + chunk, total);
-  for (long i = i0; i < i1; ++i) {
-    long in = i % inner, t = i / inner;
-    long m = t % len, o = t / len;
-    dst[(o * d_mid + d_off + m) * inner + in] = src[(o * s_mid + s_off + m) * inner + in];
-  }
-}
-
 __kernel void flip_w(long total, int chunk, __global const float* x, int W, __global float* y) {
   long i0 = (long)get_global_id(0) * chunk;
   long i1 = min(i0 + chunk, total);

@@ -133,6 +133,15 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
 }
 }  // namespace
 
+namespace detail {
+BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src) {
+  return bordered(planes, SH, SW, off, OH, OW, src);
+}
+BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src) {
+  return phase_split(planes, H, W, pad, OH, OW, src);
+}
+}  // namespace detail
+
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
   if (is_direct_3x3(d, 2)) {  // on the four phases of x, so every tap reads contiguous vectors
     BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);

@@ -52,7 +52,10 @@ void im2col(const ConvDesc& d, cl_mem x, int n0, int g, cl_mem col) {
   launch(Runtime::get().kernel("conv", "im2col"), {global}, {local}, total, chunk, x, long(n0), d.C, d.H, d.W, d.kh,
          d.kw, d.stride, d.pad, d.OH, d.OW, col);
 }
-void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx) {
+bool use_direct() { return Runtime::get().flavor() == KernelFlavor::Cpu; }
+}  // namespace
+
+void detail::col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx) {
   if (cpu_rows()) {
     long rows = long(g) * d.C * d.H;
     size_t chunk = row_chunk(rows, d.W * d.kh * d.kw);
@@ -65,8 +68,6 @@ void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx) {
   launch(Runtime::get().kernel("conv", "col2im"), {global}, {local}, total, chunk, col, long(n0), d.C, d.H, d.W, d.kh,
          d.kw, d.stride, d.pad, d.OH, d.OW, gx);
 }
-bool use_direct() { return Runtime::get().flavor() == KernelFlavor::Cpu; }
-}  // namespace
 
 void conv2d_forward_raw(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
   if (use_direct() && conv2d_forward_direct_cpu(d, x, w, y)) return;
@@ -108,7 +109,7 @@ void conv2d_backward_data_raw(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx)
     g.batch = gs;
     g.offB = long(n0) * d.O * P;
     gemm(g, w, gy, col->mem());
-    col2im(d, col->mem(), n0, gs, gx);
+    detail::col2im(d, col->mem(), n0, gs, gx);
   }
 }
 

@@ -29,4 +29,14 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
 // 3x3 kernels: stride 1 with zero pad 1 or 0 for all three; stride 2 (pad 1 or 0) for the
 // forward and the weight gradient (the stride-2 input gradient stays with GEMM + col2im).
 
+// The layout passes around those kernels, exposed for bench_kernels (memory-bound cases).
+namespace detail {
+// zero-bordered copy of `planes` SH x SW planes for an OH x OW stride-1 3x3 output (offset off)
+BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src);
+// the four phases of each H x W plane for an OH x OW stride-2 3x3 output (zero pad 0 or 1)
+BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src);
+// gx (images n0 .. n0 + g - 1) = the adjoint of im2col applied to col (g x C*kh*kw x OH*OW)
+void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx);
+}  // namespace detail
+
 }  // namespace semm

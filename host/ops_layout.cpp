@@ -154,12 +154,18 @@ void split(const Shape& s, int dim, long& outer, long& mid, long& inner) {
   for (size_t i = size_t(dim) + 1; i < s.size(); ++i) inner *= long(s[i]);
 }
 
+// outer runs of len*inner floats, src run o at (o*s_mid + s_off)*inner, dst run o at
+// (o*d_mid + d_off)*inner: one rectangular buffer copy (the driver's memcpy per run; a kernel
+// with a div/mod per element ran at a sixth of copy speed on PoCL).
 void copy_block(const Tensor& src, long s_mid, long s_off, const Tensor& dst, long d_mid, long d_off, long outer,
                 long len, long inner) {
-  long total = outer * len * inner;
-  auto [global, local, chunk] = elementwise_launch(total);
-  launch(Runtime::get().kernel("resample", "copy_block"), {global}, {local}, total, chunk, src.mem(), s_mid, s_off,
-         dst.mem(), d_mid, d_off, len, inner);
+  if (outer <= 0 || len <= 0 || inner <= 0) return;
+  const size_t f = sizeof(float);
+  const size_t so[3] = {size_t(s_off * inner) * f, 0, 0}, dof[3] = {size_t(d_off * inner) * f, 0, 0};
+  const size_t region[3] = {size_t(len * inner) * f, size_t(outer), 1};
+  cl_check(clEnqueueCopyBufferRect(Runtime::get().queue(), src.mem(), dst.mem(), so, dof, region,
+                                   size_t(s_mid * inner) * f, 0, size_t(d_mid * inner) * f, 0, 0, nullptr, nullptr),
+           "clEnqueueCopyBufferRect");
 }
 
 Tensor narrow_adjoint(const Tensor& g, int dim, int64_t start, const Shape& full);

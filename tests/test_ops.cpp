@@ -153,13 +153,15 @@ std::vector<OpCase> table() {
   struct TS {
     int n, c, h, o, k, s, p, op;
   };
-  for (TS q : {TS{2, 3, 5, 4, 3, 2, 0, 0}, TS{1, 2, 4, 3, 4, 2, 1, 0}, TS{2, 3, 3, 2, 3, 2, 1, 1}}) {
+  // the last two are wide enough (outputs 35 and 66 columns) for col2im's 32-column vector blocks
+  for (TS q : {TS{2, 3, 5, 4, 3, 2, 0, 0}, TS{1, 2, 4, 3, 4, 2, 1, 0}, TS{2, 3, 3, 2, 3, 2, 1, 1},
+               TS{1, 2, 17, 3, 3, 2, 0, 0}, TS{1, 1, 33, 2, 4, 2, 1, 0}}) {
     std::string nm = "conv_transpose2d_k" + std::to_string(q.k) + "_s" + std::to_string(q.s) + "_p" +
                      std::to_string(q.p) + "_op" + std::to_string(q.op);
     OpCase ct{nm, {{q.n, q.c, q.h, q.h}, {q.c, q.o, q.k, q.k}},
               [q](const V& x) { return ops::conv_transpose2d(x[0], x[1], q.s, q.p, q.op); },
               [q](const RV& x) { return R::conv_transpose2d(x[0], x[1], q.s, q.p, q.op); }};
-    ct.second_order = true, ct.so_x = 0, ct.so_w = 1;
+    ct.second_order = q.h <= 5, ct.so_x = 0, ct.so_w = 1;
     t.push_back(ct);
   }
   OpCase wg{"conv2d_weight_grad", {{2, 3, 6, 5}, {2, 4, 3, 3}},
