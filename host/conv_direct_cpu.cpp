@@ -13,6 +13,9 @@ namespace semm {
 
 namespace {
 constexpr int kRO = 8;                         // out channels per work-item (forward / backward data)
+// stride 2: 6 (the -DS2 loop spilled accumulators to the stack at 8; c32 -> 64 at 257^2: 128 vs
+// 97 GFLOP/s, c128 -> 256 at 65^2: 212 vs 172; 4, 5 and 7 were slower than 6)
+constexpr int kRO_S2 = 6;
 constexpr int kVN = 2;                         // float16 vectors per work-item along the row
 constexpr int kSEG = 16 * kVN;                 // output positions per work-item
 constexpr int kRW = 3;                         // out channels per backward-weight work-item
@@ -25,9 +28,10 @@ const std::string& options() {
   static const std::string o = "-DRO=" + std::to_string(kRO) + " -DVN=" + std::to_string(kVN);
   return o;
 }
-// Stride-2 build of cl/conv_direct_cpu.cl: forward / backward weight on phase-split inputs.
+// Stride-2 build of cl/conv_direct_cpu.cl: forward / backward weight on phase-split inputs
+// (its own out-channel block kRO_S2).
 const std::string& options_s2() {
-  static const std::string o = options() + " -DS2";
+  static const std::string o = "-DRO=" + std::to_string(kRO_S2) + " -DVN=" + std::to_string(kVN) + " -DS2";
   return o;
 }
 
@@ -75,7 +79,8 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   cl_kernel kcv = rt.kernel("conv_direct_cpu", "conv3x3", opts);
   const int Wp = W + wpad;
   if (XS == 0) XS = padded_plane(H, W);
-  const int OB = int(cdiv(size_t(OUTC), kRO));
+  const int ro = wpad == 1 ? kRO_S2 : kRO;
+  const int OB = int(cdiv(size_t(OUTC), ro));
   // Segments along rows (whole-vector stores) unless the row tails waste more lanes than the
   // discarded border columns of flattened segments (e.g. W = 33: 52 % vs 95 % useful).
   const int nsegrow = int(cdiv(size_t(W), kSEG));
@@ -85,7 +90,7 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, kSEG);
   // Out-channel blocks in groups whose weights fit the L2 budget: a group's weights stay in cache
   // while the input streams through once (the out-channel block is the fastest id).
-  const size_t block_bytes = size_t(kRO) * INC * 9 * sizeof(float);
+  const size_t block_bytes = size_t(ro) * INC * 9 * sizeof(float);
   const int ngroups = int(cdiv(size_t(OB), std::max<size_t>(1, kL2Budget / block_bytes)));
   const int G = int(cdiv(size_t(OB), size_t(ngroups)));
   rt.set_profile_tag([&] {
