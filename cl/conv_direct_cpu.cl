@@ -68,6 +68,7 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
 // channels x SEG flattened positions. The weights are read in place (no packing):
 //   flip == 0 (forward):       w is (OUTC, INC, 3, 3), wt(oc, ci, t) = w[(oc*INC + ci)*9 + t]
 //   flip == 1 (backward data): w is (INC, OUTC, 3, 3), wt(oc, ci, t) = w[(ci*OUTC + oc)*9 + 8 - t]
+//   flip == 2: w is packed by pack_w (either of the above)
 // i.e. row pointer wr[r] (out channel, clamped to OUTC-1 past the end: computed, not stored),
 // advanced by cs per in channel, tap t at +t or -t.
 // rowmode: segments are laid along rows (nsegrow per row) so full segments store as vectors;
@@ -91,6 +92,23 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
   }
 #define TPLUS(t) (t)
 #define TMINUS(t) (8 - (t))
+#define TPACK(t) ((t)*RO)
+
+// Weights packed per out-channel block for conv3x3 with flip == 2: wp[ob][ci][t][r] = wt(ob*RO + r,
+// ci, t) as defined above for flip 0 / 1 (0 past OUTC), so the RO weights of a tap are adjacent
+// and one pointer reaches all of them. Work-item (ob, ci).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void pack_w(int INC, int OUTC, int flip, __global const float* w, __global float* wp) {
+  const int ob = get_global_id(0), ci = get_global_id(1);
+  __global float* o = wp + ((long)ob * INC + ci) * 9 * RO;
+#pragma unroll
+  for (int t = 0; t < 9; ++t)
+#pragma unroll
+    for (int r = 0; r < RO; ++r) {
+      const int oc = ob * RO + r;
+      o[t * RO + r] = oc >= OUTC ? 0.f : flip ? w[((long)ci * OUTC + oc) * 9 + 8 - t] : w[((long)oc * INC + ci) * 9 + t];
+    }
+}
 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, int G, int nseg, int spw,
@@ -113,11 +131,11 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
   const int p0 = rowmode ? (seg / nsegrow) * Wp + (seg % nsegrow) * SEG : seg * SEG;
   __global const float* xs = xp + (long)n * INC * XS + p0;
   __global const float* wr[RO];
-  const long cs = flip ? (long)OUTC * 9 : 9;
+  const long cs = flip == 2 ? 9 * RO : flip ? (long)OUTC * 9 : 9;
 #pragma unroll
   for (int r = 0; r < RO; ++r) {
     const long oc = min(ob * RO + r, OUTC - 1);
-    wr[r] = w + (flip ? oc * 9 : oc * INC * 9);
+    wr[r] = flip == 2 ? w + (long)ob * INC * 9 * RO + r : w + (flip ? oc * 9 : oc * INC * 9);
   }
 
   float16 acc[RO][VN];
@@ -126,7 +144,9 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
 #pragma unroll
     for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
 
-  if (flip) {
+  if (flip == 2) {
+    CONV_CI_LOOP(TPACK)
+  } else if (flip) {
     CONV_CI_LOOP(TMINUS)
   } else {
     CONV_CI_LOOP(TPLUS)

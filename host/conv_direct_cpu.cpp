@@ -22,6 +22,8 @@ constexpr int kRW = 3;                         // out channels per backward-weig
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
 constexpr long kMinStepsPerItem = 400;         // backward weight: 16-pixel steps per work-item
 constexpr int kSmallPlane = 256;               // backward weight on planes up to this many pixels: GEMM
+constexpr int kPackMaxInC = 32;                // forward: packed weights up to this many in channels
+constexpr long kPackMinPixels = 4096;           // ... and from this many output pixels (N x H x W)
 constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in channels x segments per work-item
 
 const std::string& options() {
@@ -100,6 +102,17 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   });
   // segments per work-item: at least ~kMinCiPerItem in-channel passes of work each
   // (stride 1 only: measured slower for the stride-2 build, e.g. 32 -> 64 at 257^2: 55 vs 103 GFLOP/s)
+  // Forward with few in channels over many pixels: weights packed per out-channel block (pack_w;
+  // the pack pass is then a small fraction of the work). Measured against the in-place weights:
+  // c32 at 256^2 +7..34 % (batch 1 and 4, over several runs on a noisy machine); c64 to c128
+  // even or slower, backward data even, c512 slower (the pack pass on few pixels).
+  BufferPtr wpk;
+  if (flip == 0 && wpad == 2 && INC <= kPackMaxInC && long(N) * H * W >= kPackMinPixels) {
+    wpk = rt.alloc(size_t(OB) * INC * 9 * ro * sizeof(float));
+    launch(rt.kernel("conv_direct_cpu", "pack_w", opts), {size_t(OB), size_t(INC)}, {1, 1}, INC, OUTC, flip, w,
+           wpk->mem());
+    w = wpk->mem(), flip = 2;
+  }
   const int spw = wpad == 1 ? 1 : int(std::max<size_t>(1, std::min<size_t>(S, cdiv(kMinCiPerItem, size_t(INC)))));
   launch(kcv, {size_t(G), cdiv(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode,
          G, int(S), spw, xp, w, flip, out, long(0));

@@ -355,9 +355,11 @@ std::vector<ConvCase> conv_cases() {
       {1, 10, 10, 100, 150},                       // backward weight in several pixel chunks
       {4, 100, 100, 17, 17},                       // backward weight in several image groups
       {3, 20, 48, 12, 12},                         // small plane: backward weight as one GEMM over the batch
+      {2, 3, 17, 40, 65},                          // forward with packed weights (few in channels, many pixels)
       // pad 0 ("valid", after an explicit reflection pad): output (H-2) x (W-2)
       {1, 1, 1, 3, 3, 0},    {2, 3, 5, 7, 9, 0},  {3, 17, 3, 19, 35, 0}, {2, 4, 16, 34, 34, 0},
       {1, 2, 3, 67, 5, 0},   {1, 10, 10, 102, 152, 0},  // backward weight in several pixel chunks
+      {1, 5, 9, 66, 70, 0},                             // forward with packed weights
       // stride 2 (pad 0 after a blur, and pad 1), odd and even sizes
       {1, 1, 1, 3, 3, 0, 2},   {2, 3, 5, 7, 9, 0, 2},   {3, 17, 3, 19, 34, 0, 2}, {2, 4, 16, 65, 65, 0, 2},
       {1, 9, 8, 4, 66, 0, 2},  {2, 3, 5, 8, 9, 1, 2},   {1, 20, 11, 17, 31, 1, 2}, {2, 4, 16, 64, 64, 1, 2},
