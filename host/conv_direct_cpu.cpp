@@ -14,7 +14,8 @@ namespace semm {
 namespace {
 constexpr int kRO = 8;                         // out channels per work-item (forward / backward data)
 // stride 2: 6 (the -DS2 loop spilled accumulators to the stack at 8; c32 -> 64 at 257^2: 128 vs
-// 97 GFLOP/s, c128 -> 256 at 65^2: 212 vs 172; 4, 5 and 7 were slower than 6)
+// 97 GFLOP/s, c128 -> 256 at 65^2: 212 vs 172; 4, 5 and 7 were slower than 6, and so was 8
+// with packed weights)
 constexpr int kRO_S2 = 6;
 constexpr int kVN = 2;                         // float16 vectors per work-item along the row
 constexpr int kSEG = 16 * kVN;                 // output positions per work-item
@@ -22,7 +23,7 @@ constexpr int kRW = 3;                         // out channels per backward-weig
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
 constexpr long kMinStepsPerItem = 400;         // backward weight: 16-pixel steps per work-item
 constexpr int kSmallPlane = 256;               // backward weight on planes up to this many pixels: GEMM
-constexpr int kPackMaxInC = 32;                // forward: packed weights up to this many in channels
+constexpr int kPackMaxInC = 32;                // stride-1 forward: packed weights up to this many in channels
 constexpr long kPackMinPixels = 4096;           // ... and from this many output pixels (N x H x W)
 constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in channels x segments per work-item
 
@@ -102,12 +103,13 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   });
   // segments per work-item: at least ~kMinCiPerItem in-channel passes of work each
   // (stride 1 only: measured slower for the stride-2 build, e.g. 32 -> 64 at 257^2: 55 vs 103 GFLOP/s)
-  // Forward with few in channels over many pixels: weights packed per out-channel block (pack_w;
-  // the pack pass is then a small fraction of the work). Measured against the in-place weights:
-  // c32 at 256^2 +7..34 % (batch 1 and 4, over several runs on a noisy machine); c64 to c128
-  // even or slower, backward data even, c512 slower (the pack pass on few pixels).
+  // Forward over many pixels, stride 2 or few in channels: weights packed per out-channel block
+  // (pack_w; the pack pass is then a small fraction of the work). Measured against the in-place
+  // weights over several runs on a noisy machine: stride 1 c32 at 256^2 +7..34 %, c64 and c128
+  // even or slower, backward data even; stride 2 (batch 4) c32 -> 64 0..+19 %, c64 -> 128
+  // +6..22 %, c128 -> 256 +1..13 %; few pixels (c512 at 8^2 and 4^2) much slower (the pack pass).
   BufferPtr wpk;
-  if (flip == 0 && wpad == 2 && INC <= kPackMaxInC && long(N) * H * W >= kPackMinPixels) {
+  if (flip == 0 && (wpad == 1 || INC <= kPackMaxInC) && long(N) * H * W >= kPackMinPixels) {
     wpk = rt.alloc(size_t(OB) * INC * 9 * ro * sizeof(float));
     launch(rt.kernel("conv_direct_cpu", "pack_w", opts), {size_t(OB), size_t(INC)}, {1, 1}, INC, OUTC, flip, w,
            wpk->mem());

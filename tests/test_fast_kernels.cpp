@@ -363,7 +363,8 @@ std::vector<ConvCase> conv_cases() {
       // stride 2 (pad 0 after a blur, and pad 1), odd and even sizes
       {1, 1, 1, 3, 3, 0, 2},   {2, 3, 5, 7, 9, 0, 2},   {3, 17, 3, 19, 34, 0, 2}, {2, 4, 16, 65, 65, 0, 2},
       {1, 9, 8, 4, 66, 0, 2},  {2, 3, 5, 8, 9, 1, 2},   {1, 20, 11, 17, 31, 1, 2}, {2, 4, 16, 64, 64, 1, 2},
-      {1, 10, 10, 257, 130, 0, 2},                        // backward weight in several pixel chunks
+      {1, 10, 10, 257, 130, 0, 2},                        // backward weight in several pixel chunks; packed weights
+      {2, 3, 13, 129, 65, 1, 2},                          // packed weights, pad 1
       {2, 180, 180, 9, 9, 0, 2},                          // weights over the L2 budget
   };
 }
