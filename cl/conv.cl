@@ -107,7 +107,8 @@ inline float col2im_point(__global const float* colg, int c, int yy, int xx, int
 // entries that read it, tap by tap (deterministic order, no atomics).
 // Stride 2 goes in blocks of 32 outputs, 16 even and 16 odd columns: tap kx feeds the columns of
 // parity (kx + pad) & 1 from 16 consecutive column entries, so each tap is one vector add and
-// every element sums its taps in the same order as col2im_point (the block ends use it).
+// every element sums its taps in the same order as col2im_point (the block ends use it; rows
+// under 96 columns keep the tap-by-tap row loop, which is faster there).
 __kernel void col2im_rows(long rows, int chunk, __global const float* col, long n0, int C, int H, int W, int kh, int kw,
                           int stride, int pad, int OH, int OW, __global float* gx) {
   long r0 = (long)get_global_id(0) * chunk;
@@ -119,7 +120,7 @@ __kernel void col2im_rows(long rows, int chunk, __global const float* col, long 
     int c = (int)(t % C);
     long g = t / C;
     __global float* o = gx + (((n0 + g) * C + c) * H + yy) * (long)W;
-    if (stride == 2) {
+    if (stride == 2 && W >= 96) {  // (narrower rows: too few interior blocks for the point-wise ends)
       __global const float* colg = col + g * K * (long)P;
       int x0 = 0;
       for (; x0 + 32 <= W; x0 += 32) {

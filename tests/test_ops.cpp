@@ -153,9 +153,9 @@ std::vector<OpCase> table() {
   struct TS {
     int n, c, h, o, k, s, p, op;
   };
-  // the last two are wide enough (outputs 35 and 66 columns) for col2im's 32-column vector blocks
+  // the last two are wide enough (outputs 99 and 100 columns) for col2im's 32-column vector blocks
   for (TS q : {TS{2, 3, 5, 4, 3, 2, 0, 0}, TS{1, 2, 4, 3, 4, 2, 1, 0}, TS{2, 3, 3, 2, 3, 2, 1, 1},
-               TS{1, 2, 17, 3, 3, 2, 0, 0}, TS{1, 1, 33, 2, 4, 2, 1, 0}}) {
+               TS{1, 1, 49, 2, 3, 2, 0, 0}, TS{1, 1, 50, 2, 4, 2, 1, 0}}) {
     std::string nm = "conv_transpose2d_k" + std::to_string(q.k) + "_s" + std::to_string(q.s) + "_p" +
                      std::to_string(q.p) + "_op" + std::to_string(q.op);
     OpCase ct{nm, {{q.n, q.c, q.h, q.h}, {q.c, q.o, q.k, q.k}},
