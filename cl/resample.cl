@@ -331,12 +331,18 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
       vstore16(a2, 0, yr + ox + 32);
       vstore16(a3, 0, yr + ox + 48);
     }
-    for (; ox + 16 <= OW && ox < hi; ox += 16) {
+    // 16-wide blocks; the last one is shifted left to end where the interior ends (or at the row
+    // end), overlapping the one before it with the same values, instead of 4-wide blocks and
+    // points (narrow rows spent most of their time there)
+    const int slast = min(hi - 1, OW - 16);
+    for (; slast >= lo && ox < slast + 16;) {
+      if (ox > slast) ox = slast;
       float16 a0 = (float16)(0.f);
       float8 e0 = (float8)(0.f), o0 = e0;
       FIR_TAPS(FIR_TAP16(a0, e0, o0, u))
       FIR_INTERLEAVE(a0, e0, o0)
       vstore16(a0, 0, yr + ox);
+      ox += 16;
     }
     for (; ox + 4 <= OW && ox < hi4; ox += 4)
       vstore4(fir_block4(xp, H, W, kk, px0, py0, oy, ox), 0, yr + ox);
