@@ -384,7 +384,11 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_rows(lon
       if (ox >= 2 && (ox & 1) == 0 && (ox >> 1) + 9 <= W) break;  // a vector block can start here
       o[ox] = bilinear_point(a, b, W, ly, ox);
     }
-    for (; ox < OW && ox >= 2 && (ox >> 1) + 9 <= W; ox += 16) {
+    // the last block shifted left to the last full start (overlapping the one before it with
+    // the same values) instead of points up to the row end
+    const int last = 2 * (W - 9);
+    for (; ox >= 2 && last >= 2 && ox < last + 16; ox += 16) {
+      if (ox > last) ox = last;
       const int i = ox >> 1;
       float8 am = vload8(0, a + i - 1), a0 = vload8(0, a + i), ap = vload8(0, a + i + 1);
       float8 bm = vload8(0, b + i - 1), b0 = vload8(0, b + i), bp = vload8(0, b + i + 1);
