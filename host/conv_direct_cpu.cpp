@@ -24,7 +24,7 @@ constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across 
 constexpr long kMinStepsPerItem = 400;         // backward weight: 16-pixel steps per work-item
 constexpr int kSmallPlane = 256;               // backward weight on planes up to this many pixels: GEMM
 constexpr int kPackMaxInC = 32;                // stride-1 forward: packed weights up to this many in channels
-constexpr long kPackMinPixels = 4096;           // ... and from this many output pixels (N x H x W)
+constexpr long kPackMinPixels = 4096;          // ... and from this many output pixels (N x H x W)
 constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in channels x segments per work-item
 
 const std::string& options() {
@@ -96,13 +96,6 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   const size_t block_bytes = size_t(ro) * INC * 9 * sizeof(float);
   const int ngroups = int(cdiv(size_t(OB), std::max<size_t>(1, kL2Budget / block_bytes)));
   const int G = int(cdiv(size_t(OB), size_t(ngroups)));
-  rt.set_profile_tag([&] {
-    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
-           std::to_string(H) + "x" + std::to_string(W) + (flip ? " bwd_data" : "") + (wpad == 1 ? " s2" : "") +
-           " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W);
-  });
-  // segments per work-item: at least ~kMinCiPerItem in-channel passes of work each
-  // (stride 1 only: measured slower for the stride-2 build, e.g. 32 -> 64 at 257^2: 55 vs 103 GFLOP/s)
   // Forward over many pixels, stride 2 or few in channels: weights packed per out-channel block
   // (pack_w; the pack pass is then a small fraction of the work). Measured against the in-place
   // weights over several runs on a noisy machine: stride 1 c32 at 256^2 +7..34 %, c64 and c128
@@ -115,6 +108,13 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
            wpk->mem());
     w = wpk->mem(), flip = 2;
   }
+  rt.set_profile_tag([&] {
+    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
+           std::to_string(H) + "x" + std::to_string(W) + (flip == 1 ? " bwd_data" : "") + (wpad == 1 ? " s2" : "") +
+           " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W);
+  });
+  // segments per work-item: at least ~kMinCiPerItem in-channel passes of work each
+  // (stride 1 only: measured slower for the stride-2 build, e.g. 32 -> 64 at 257^2: 55 vs 103 GFLOP/s)
   const int spw = wpad == 1 ? 1 : int(std::max<size_t>(1, std::min<size_t>(S, cdiv(kMinCiPerItem, size_t(INC)))));
   launch(kcv, {size_t(G), cdiv(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode,
          G, int(S), spw, xp, w, flip, out, long(0));
