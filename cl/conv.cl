@@ -161,7 +161,10 @@ __kernel void col2im_rows(long rows, int chunk, __global const float* col, long 
         int hiv = W - 1 + pad - kx;
         if (hiv < 0) continue;
         int hi = min(OW - 1, hiv / stride);
-        for (int ox = lo; ox <= hi; ++ox) o[ox * stride - pad + kx] += cr[ox];
+        if (stride == 1)
+          for (int ox = lo; ox <= hi; ++ox) o[ox - pad + kx] += cr[ox];
+        else
+          for (int ox = lo; ox <= hi; ++ox) o[ox * stride - pad + kx] += cr[ox];
       }
     }
   }
