@@ -65,10 +65,10 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
 }
 
 // y[n][oc][oy][ox] = sum_ci sum_t wt(oc, ci, t) * xp[n][ci][p + ky*Wp + kx]. Work-item: RO out
-// channels x SEG flattened positions. The weights are read in place (no packing):
+// channels x SEG flattened positions. The weights are read in place, or packed:
 //   flip == 0 (forward):       w is (OUTC, INC, 3, 3), wt(oc, ci, t) = w[(oc*INC + ci)*9 + t]
 //   flip == 1 (backward data): w is (INC, OUTC, 3, 3), wt(oc, ci, t) = w[(ci*OUTC + oc)*9 + 8 - t]
-//   flip == 2: w is packed by pack_w (either of the above)
+//   flip == 2 (forward):       w is the forward weight packed by pack_w
 // i.e. row pointer wr[r] (out channel, clamped to OUTC-1 past the end: computed, not stored),
 // advanced by cs per in channel, tap t at +t or -t.
 // rowmode: segments are laid along rows (nsegrow per row) so full segments store as vectors;
@@ -94,11 +94,11 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
 #define TMINUS(t) (8 - (t))
 #define TPACK(t) ((t)*RO)
 
-// Weights packed per out-channel block for conv3x3 with flip == 2: wp[ob][ci][t][r] = wt(ob*RO + r,
-// ci, t) as defined above for flip 0 / 1 (0 past OUTC), so the RO weights of a tap are adjacent
-// and one pointer reaches all of them. Work-item (ob, ci).
+// Forward weights packed per out-channel block for conv3x3 with flip == 2: wp[ob][ci][t][r] =
+// w[ob*RO + r][ci][t] (0 past OUTC), so the RO weights of a tap are adjacent and one pointer
+// reaches all of them. Work-item (ob, ci).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void pack_w(int INC, int OUTC, int flip, __global const float* w, __global float* wp) {
+void pack_w(int INC, int OUTC, __global const float* w, __global float* wp) {
   const int ob = get_global_id(0), ci = get_global_id(1);
   __global float* o = wp + ((long)ob * INC + ci) * 9 * RO;
 #pragma unroll
@@ -106,7 +106,7 @@ void pack_w(int INC, int OUTC, int flip, __global const float* w, __global float
 #pragma unroll
     for (int r = 0; r < RO; ++r) {
       const int oc = ob * RO + r;
-      o[t * RO + r] = oc >= OUTC ? 0.f : flip ? w[((long)ci * OUTC + oc) * 9 + 8 - t] : w[((long)oc * INC + ci) * 9 + t];
+      o[t * RO + r] = oc >= OUTC ? 0.f : w[((long)oc * INC + ci) * 9 + t];
     }
 }
 

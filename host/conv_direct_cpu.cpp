@@ -104,7 +104,7 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   BufferPtr wpk;
   if (flip == 0 && (wpad == 1 || INC <= kPackMaxInC) && long(N) * H * W >= kPackMinPixels) {
     wpk = rt.alloc(size_t(OB) * INC * 9 * ro * sizeof(float));
-    launch(rt.kernel("conv_direct_cpu", "pack_w", opts), {size_t(OB), size_t(INC)}, {1, 1}, INC, OUTC, flip, w,
+    launch(rt.kernel("conv_direct_cpu", "pack_w", opts), {size_t(OB), size_t(INC)}, {1, 1}, INC, OUTC, w,
            wpk->mem());
     w = wpk->mem(), flip = 2;
   }
