@@ -412,6 +412,63 @@ def bench(o):
     return 0
 
 
+def train(o):
+    """Trains from --weights on the batches in --batches (raw float32, per batch: real (2P,2,256,256),
+    real_swap (same), label (2P,30), as semm's dataset produced them): one D step (+ lazy R1 every
+    16th) then one G step per iteration, each on the next batch, fresh noise and random ages; writes
+    every G-step loss term per iteration to --csv."""
+    meta, p = read_safetensors(o.weights)
+    names = [n for n in p if is_param(n)]
+    g_names = [n for n in names if n.split(".")[0] in ("E", "G", "TExp", "TAge")]
+    d_names = [n for n in names if n.startswith("D.")]
+    torch.manual_seed(o.seed)
+    net = TrainNet(p, meta, None)
+    opt_g, opt_d = optimizers(p, g_names, d_names)
+    B = 2 * o.pairs
+    per = 2 * B * 2 * 256 * 256 + B * 30
+    data = np.memmap(o.batches, dtype=np.float32, mode="r")
+    if data.size < per * 2 * o.iters:
+        raise SystemExit("%s: %d batches, %d iterations need %d" % (o.batches, data.size // per, o.iters, 2 * o.iters))
+
+    def batch(k):
+        a = np.array(data[k * per:(k + 1) * per])
+        n = B * 2 * 256 * 256
+        X = torch.from_numpy(a[:n].reshape(B, 2, 256, 256))
+        Y = torch.from_numpy(a[n:2 * n].reshape(B, 2, 256, 256))
+        return X, Y, torch.from_numpy(a[2 * n:].reshape(B, 30))
+
+    out, keys, d_steps = open(o.csv, "w"), None, 0
+    for it in range(o.iters):
+        t0 = time.perf_counter()
+        X, Y, L = batch(2 * it)
+        set_grad(p, g_names, False), set_grad(p, d_names, True)
+        opt_d.zero_grad(set_to_none=True)
+        dt, dtot = discriminator_losses(net, X, Y, L, torch.rand(B, 1))
+        dtot.backward()
+        opt_d.step()
+        d_steps += 1
+        if d_steps % 16 == 0:
+            opt_d.zero_grad(set_to_none=True)
+            (16.0 * r1_penalty(net, X, L).mean()).backward()
+            opt_d.step()
+        X, Y, L = batch(2 * it + 1)
+        set_grad(p, g_names, True), set_grad(p, d_names, False)
+        opt_g.zero_grad(set_to_none=True)
+        gt, gtot = generator_losses(net, X, Y, L, torch.rand(B, 1))
+        gtot.backward()
+        opt_g.step()
+        row = {k: float(v.mean()) for k, v in gt.items()}
+        row["total"], row["D_total"] = float(gtot), float(dtot)
+        if keys is None:
+            keys = sorted(row)
+            out.write("iteration," + ",".join(keys) + "\n")
+        out.write("%d," % it + ",".join("%.6g" % row[k] for k in keys) + "\n")
+        out.flush()
+        print("it %d  %.2f s  G %.4f  L1d %.4f  FM %.4f" % (it, time.perf_counter() - t0, row["total"],
+                                                      row["G_L1_dpmap"], row["G_FM"]), file=sys.stderr)
+    return 0
+
+
 def main():
     a = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     a.add_argument("--weights")
@@ -420,6 +477,9 @@ def main():
     a.add_argument("--seed", type=int, default=0)
     a.add_argument("--r1", action="store_true", help="also run and time the lazy-R1 step")
     a.add_argument("--check-golden", metavar="DIR")
+    a.add_argument("--train-batches", dest="batches", metavar="FILE", help="train on these batches (see train())")
+    a.add_argument("--iters", type=int, default=100)
+    a.add_argument("--csv", default="twin_losses.csv")
     a.add_argument("--keep-denormals", action="store_true", help="do not flush denormal floats to zero")
     o = a.parse_args()
     torch.set_num_threads(o.threads)
@@ -428,7 +488,7 @@ def main():
         return check_golden(o.check_golden)
     if not o.weights:
         a.error("--weights or --check-golden is required")
-    return bench(o)
+    return train(o) if o.batches else bench(o)
 
 
 if __name__ == "__main__":
