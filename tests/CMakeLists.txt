@@ -24,3 +24,11 @@ add_test(NAME consumer_package COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_D
 set_tests_properties(consumer_package PROPERTIES
   ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/consumer_package" TIMEOUT 900)
 include(${CMAKE_CURRENT_SOURCE_DIR}/editor.cmake)
+
+# semm train and the PyTorch twin agree on the first G step on real data (skips without ../shared or torch).
+if(TARGET twin_batches AND TARGET semm_cli)
+  add_test(NAME twin_training COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/twin_training_test.sh ${PROJECT_BINARY_DIR}
+           ${SEMM_SHARED_DIR} ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/twin_training)
+  set_tests_properties(twin_training PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900
+    ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/twin_training")
+endif()
