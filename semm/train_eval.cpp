@@ -62,4 +62,19 @@ EvalResult evaluate(const Model& trained, const std::vector<HeldOutSample>& samp
   return r;
 }
 
+double df_in_range_fraction(const Model& trained, const Tensor& x) {
+  Model m = trained;
+  m.set_fixed_noise(20221023);
+  NoGrad ng;
+  auto y = m.decode(m.encode(x)).to_host();
+  const size_t plane = 65536, B = y.size() / (2 * plane);
+  size_t inside = 0;
+  for (size_t b = 0; b < B; ++b)
+    for (size_t i = 0; i < plane; ++i) {
+      const float v = y[b * 2 * plane + i];
+      inside += v > -0.1f && v < 0.f;
+    }
+  return B ? double(inside) / double(B * plane) : 0.0;
+}
+
 }  // namespace semm

@@ -25,6 +25,11 @@ struct EvalResult {
 std::vector<HeldOutSample> synthetic_heldout(int n_ids, uint64_t seed);
 // Both use the weights with fixed noise maps of their own (the training noise streams are untouched).
 EvalResult evaluate(const Model& m, const std::vector<HeldOutSample>& samples);
+// Share of the distance-field output strictly inside (-0.1, 0) on x (B, 2, 256, 256): the rest is
+// clamped (spec §8.3) and passes no gradient to the DF losses. At initialisation it depends on
+// the seed (ToRGB sums N(0,1) weights over positive activations, so the channel's mean has a
+// random sign); semm train reports it.
+double df_in_range_fraction(const Model& m, const Tensor& x);
 // (1, 2, 256, 256) network input of a displacement map and its line map (§9.4, §9.5).
 Tensor network_input(const cv::Mat& x, const cv::Mat& lines);
 

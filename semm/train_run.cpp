@@ -152,6 +152,19 @@ int run_training(const TrainRunOptions& o) {
                         describe_options(o, cfg, data) + "chunk_pairs " + layout + "\nranks " + std::to_string(comm.size()) + "\n");
       fs::create_directories(fs::path(o.out) / "samples");
       log = std::make_unique<LossLog>((fs::path(o.out) / "losses.csv").string(), tr.calls());
+      if (!o.resume) {  // the DF clamp at initialisation (see df_in_range_fraction)
+        std::vector<float> x;
+        const size_t n = std::min<size_t>(4, ds[0]->size());
+        for (size_t i = 0; i < n; ++i) {
+          auto t = ds[0]->item(ds[0]->samples()[i].id, ds[0]->samples()[i].exp);
+          x.insert(x.end(), t.begin(), t.end());
+        }
+        const double f = df_in_range_fraction(model, Tensor::from_host(x, {int64_t(n), 2, 256, 256}));
+        std::fprintf(stderr, "semm train: at initialisation %.1f %% of the distance-field output lies inside its clamp "
+                             "[-0.1, 0] (%zu training maps)%s\n", 100 * f, n,
+                     f < 0.2 ? "; the rest passes no gradient to the DF losses, which may stay flat until the output "
+                               "drifts into range (another --seed starts elsewhere)" : "");
+      }
       if (o.synthetic_ids > 0 && o.heldout_ids > 0) {
         heldout = synthetic_heldout(o.heldout_ids, o.seed + 1000003);
         EvalResult e = evaluate(model, heldout);

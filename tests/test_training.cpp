@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "preprocess/synthetic.h"
+#include "semm/train_eval.h"
 #include "semm/train_run.h"
 #include "semm/expressions.h"
 #include "semm/trainer.h"
@@ -97,4 +98,21 @@ TEST_CASE("trainer: lazy R1 on schedule, finite checks before the update") {
   auto before = m.params().at("G.ToRGB.bias").to_host();
   CHECK_THROWS_AS(tr.step(b), NonFiniteError);
   CHECK(m.params().at("G.ToRGB.bias").to_host() == before);
+}
+
+TEST_CASE("df_in_range_fraction: the share of the distance-field output inside its clamp") {
+  Model m(SemmConfig::by_name("tiny"), 2);
+  // ToRGB without weights outputs its bias: DF bias -0.05 is inside (-0.1, 0) everywhere, 0.5 and -0.5 nowhere
+  Tensor& w = m.params().at("G.ToRGB.conv.weight");
+  w = Tensor::zeros(w.shape());
+  Tensor x = Tensor::from_host(std::vector<float>(size_t(2) * 2 * 65536, -0.02f), {2, 2, 256, 256});
+  for (float bias : {-0.05f, 0.5f, -0.5f}) {
+    m.params().at("G.ToRGB.bias") = Tensor::from_host({bias, 0.f}, {1, 2, 1, 1});
+    CHECK(df_in_range_fraction(m, x) == (bias == -0.05f ? 1.0 : 0.0));
+  }
+  // with its initial weights the output varies over the map: a share strictly between 0 and 1
+  Model m3(SemmConfig::by_name("small"), 3);
+  const double f = df_in_range_fraction(m3, x);
+  CHECK(f > 0.0);
+  CHECK(f < 1.0);
 }
