@@ -2,7 +2,8 @@ find_package(doctest REQUIRED)
 # One executable per tests/test_*.cpp; each process gets its own PoCL kernel cache
 # (several processes sharing one cache can crash PoCL).
 file(GLOB SEMM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
-list(REMOVE_ITEM SEMM_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cpp)  # support code, not a test
+list(REMOVE_ITEM SEMM_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)  # support code (doctest main, helpers), not tests
 add_library(semm_test_main STATIC test_main.cpp test_util.cpp op_check.cpp)
 target_link_libraries(semm_test_main PUBLIC semm doctest::doctest)
 target_compile_definitions(semm_test_main PUBLIC SEMM_SHARED_DIR="${SEMM_SHARED_DIR}"
