@@ -369,13 +369,19 @@ def random_batch(pairs):
     return img(), img(), L
 
 
-def bench(o):
+def from_weights(o):
+    """The net on --weights (noise: fresh N(0,1) per G call, seeded by --seed), its parameters, the
+    file's metadata and the G-side / D parameter names."""
     meta, p = read_safetensors(o.weights)
     names = [n for n in p if is_param(n)]
     g_names = [n for n in names if n.split(".")[0] in ("E", "G", "TExp", "TAge")]
     d_names = [n for n in names if n.startswith("D.")]
     torch.manual_seed(o.seed)
-    net = TrainNet(p, meta, None)  # noise: fresh N(0,1) per G call
+    return TrainNet(p, meta, None), p, meta, g_names, d_names
+
+
+def bench(o):
+    net, p, meta, g_names, d_names = from_weights(o)
     X, Y, L = random_batch(o.pairs)
     B = X.shape[0]
     opt_g, opt_d = optimizers(p, g_names, d_names)
@@ -417,12 +423,7 @@ def train(o):
     real_swap (same), label (2P,30), as semm's dataset produced them): one D step (+ lazy R1 every
     16th) then one G step per iteration, each on the next batch, fresh noise and random ages; writes
     every G-step loss term per iteration to --csv."""
-    meta, p = read_safetensors(o.weights)
-    names = [n for n in p if is_param(n)]
-    g_names = [n for n in names if n.split(".")[0] in ("E", "G", "TExp", "TAge")]
-    d_names = [n for n in names if n.startswith("D.")]
-    torch.manual_seed(o.seed)
-    net = TrainNet(p, meta, None)
+    net, p, _, g_names, d_names = from_weights(o)
     opt_g, opt_d = optimizers(p, g_names, d_names)
     B = 2 * o.pairs
     per = 2 * B * 2 * 256 * 256 + B * 30

@@ -38,10 +38,14 @@ static cv::Mat channel(const std::vector<float>& y, int b, int c) {
   return m;
 }
 
-EvalResult evaluate(const Model& trained, const std::vector<HeldOutSample>& samples) {
-  // same weights, own fixed noise: evaluation must not draw from the training noise streams
+Model with_eval_noise(const Model& trained) {
   Model m = trained;
   m.set_fixed_noise(20221023);
+  return m;
+}
+
+EvalResult evaluate(const Model& trained, const std::vector<HeldOutSample>& samples) {
+  const Model m = with_eval_noise(trained);
   NoGrad ng;
   EvalResult r;
   prep::LineMatchCounts counts;
@@ -63,8 +67,7 @@ EvalResult evaluate(const Model& trained, const std::vector<HeldOutSample>& samp
 }
 
 double df_in_range_fraction(const Model& trained, const Tensor& x) {
-  Model m = trained;
-  m.set_fixed_noise(20221023);
+  const Model m = with_eval_noise(trained);
   NoGrad ng;
   auto y = m.decode(m.encode(x)).to_host();
   const size_t plane = 65536, B = y.size() / (2 * plane);

@@ -23,6 +23,9 @@ struct EvalResult {
 
 // n_ids synthetic identities the training set does not contain (seed differs), all 20 expressions.
 std::vector<HeldOutSample> synthetic_heldout(int n_ids, uint64_t seed);
+// The weights with fixed noise maps of their own, so evaluating never draws from the training
+// noise streams (evaluate, df_in_range_fraction and sample_sheet use it).
+Model with_eval_noise(const Model& trained);
 // Both use the weights with fixed noise maps of their own (the training noise streams are untouched).
 EvalResult evaluate(const Model& m, const std::vector<HeldOutSample>& samples);
 // Share of the distance-field output strictly inside (-0.1, 0) on x (B, 2, 256, 256): the rest is

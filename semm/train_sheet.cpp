@@ -19,9 +19,7 @@ cv::Mat displacement(const Tensor& y) {
 }  // namespace
 
 cv::Mat sample_sheet(const Model& trained, const HeldOutSample& s) {
-  // same weights, own fixed noise: evaluation must not draw from the training noise streams
-  Model m = trained;
-  m.set_fixed_noise(20221023);
+  const Model m = with_eval_noise(trained);
   NoGrad ng;
   RenderOptions ro;
   Latent z = m.encode(network_input(s.x, s.lines));
