@@ -110,7 +110,8 @@ int main(int argc, char** argv) {
       d = std::min(d, t1 - t0), r1 = std::min(r1, (t2 - t1) - (t1 - t0)), g = std::min(g, t3 - t2);
     }
     double it = d + g + r1 / 16.0;
-    const double peak = std::max({peak_d, peak_r1, peak_g});
+    // the memory the device holds: the pool's arenas (live blocks and free ones), at most since the warm-up
+    const double peak = double(rt.memory().peak_held) / (1 << 20);
     std::string name = "train_iter_" + cfg + "_p" + std::to_string(P) +
                        (o.chunk_pairs.empty() ? "" : "_chunks" + std::to_string(o.chunk_pairs.size()));
     std::printf("%-28s %10.2f %10.2f %10.2f %12.2f %12.0f\n", name.c_str(), d, g, r1, it, peak);
@@ -143,7 +144,11 @@ int main(int argc, char** argv) {
       std::printf("BENCH case=%s_peak_memory unit=GB ours=%.3f ref=%.3f speedup=%.3f\n", name.c_str(), peak / 1024,
                   t_peak, t_peak / (peak / 1024));
     }
-    std::printf("  peak MiB by step: D %.0f, D + R1 %.0f, G %.0f\n", peak_d, peak_r1, peak_g);
+    std::printf("  peak MiB in live tensors by step: D %.0f, D + R1 %.0f, G %.0f\n", peak_d, peak_r1, peak_g);
+    const auto ms = rt.memory();
+    std::printf("  pool: %.0f MiB in use, %.0f MiB cached, peak held (in use + cached) %.0f MiB, %zu allocations\n",
+                double(ms.in_use) / (1 << 20), double(ms.cached) / (1 << 20), double(ms.peak_held) / (1 << 20),
+                ms.allocations);
     struct rusage ru {};
     getrusage(RUSAGE_SELF, &ru);
     std::printf("  this process's peak RSS so far: %.0f MiB (host memory; on a CPU OpenCL device it holds the device "

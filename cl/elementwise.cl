@@ -140,3 +140,18 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bias_lrelu_planes(l
     }
   }
 }
+
+// A block copy: rows of `len` floats from src (row pitch sp, first element so) to dst (pitch dp,
+// first element dof). Replaces clEnqueueCopyBufferRect, which PoCL 3.1 crashes on for sub-buffers.
+// Work-item i handles elements [i*chunk, (i+1)*chunk) of the rows*len block, row by row.
+__kernel void copy_rows(long rows, long len, int chunk, __global const float* src, long so, long sp,
+                        __global float* dst, long dof, long dp) {
+  long e0 = (long)get_global_id(0) * chunk, e1 = min(e0 + chunk, rows * len);
+  while (e0 < e1) {
+    long r = e0 / len, c0 = e0 - r * len, c1 = min(len, c0 + (e1 - e0));
+    __global const float* s = src + so + r * sp;
+    __global float* d = dst + dof + r * dp;
+    for (long c = c0; c < c1; ++c) d[c] = s[c];
+    e0 += c1 - c0;
+  }
+}

@@ -160,12 +160,9 @@ void split(const Shape& s, int dim, long& outer, long& mid, long& inner) {
 void copy_block(const Tensor& src, long s_mid, long s_off, const Tensor& dst, long d_mid, long d_off, long outer,
                 long len, long inner) {
   if (outer <= 0 || len <= 0 || inner <= 0) return;
-  const size_t f = sizeof(float);
-  const size_t so[3] = {size_t(s_off * inner) * f, 0, 0}, dof[3] = {size_t(d_off * inner) * f, 0, 0};
-  const size_t region[3] = {size_t(len * inner) * f, size_t(outer), 1};
-  cl_check(clEnqueueCopyBufferRect(Runtime::get().queue(), src.mem(), dst.mem(), so, dof, region,
-                                   size_t(s_mid * inner) * f, 0, size_t(d_mid * inner) * f, 0, 0, nullptr, nullptr),
-           "clEnqueueCopyBufferRect");
+  auto [global, local, chunk] = detail::elementwise_launch(outer * len * inner);
+  launch(Runtime::get().kernel("elementwise", "copy_rows"), {global}, {local}, outer, len * inner, chunk, src.mem(),
+         s_off * inner, s_mid * inner, dst.mem(), d_off * inner, d_mid * inner);
 }
 
 Tensor narrow_adjoint(const Tensor& g, int dim, int64_t start, const Shape& full);

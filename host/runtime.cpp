@@ -214,6 +214,12 @@ Runtime::Runtime(const std::string& spec) {
   cl_int err = CL_SUCCESS;
   ctx_ = clCreateContext(nullptr, 1, &dev_, nullptr, nullptr, &err);
   cl_check(err, "clCreateContext");
+  static unsigned generations = 0;
+  generation_ = ++generations;
+  cl_uint align_bits = 0;
+  cl_check(clGetDeviceInfo(dev_, CL_DEVICE_MEM_BASE_ADDR_ALIGN, sizeof(align_bits), &align_bits, nullptr),
+           "clGetDeviceInfo(CL_DEVICE_MEM_BASE_ADDR_ALIGN)");
+  pool_.init(ctx_, align_bits / 8);
   const char* prof = std::getenv("SEMM_PROFILE");
   profiling_ = prof && *prof && std::string(prof) != "0";
   profile_shapes_ = profiling_ && std::string(prof) == "2";
@@ -238,7 +244,7 @@ Runtime::~Runtime() {
   if (profiling_) print_profile();
   for (auto& k : kernels_) clReleaseKernel(k.second);
   for (auto& p : programs_) clReleaseProgram(p.second);
-  empty_cache();
+  pool_.clear();
   if (queue_) clReleaseCommandQueue(queue_);
   if (ctx_) clReleaseContext(ctx_);
 }
@@ -287,70 +293,14 @@ cl_kernel Runtime::kernel(const std::string& prog, const std::string& name, cons
 }
 
 Buffer::~Buffer() {
-  if (instance()) instance()->release_to_pool(mem_, bytes_);
+  auto& rt = instance();
+  if (rt && rt->generation() == generation_) rt->release_to_pool(block_);  // else its runtime is gone
 }
 
-// Sizes are rounded to coarse classes so freed buffers are reused across slightly different shapes.
-static size_t size_class(size_t bytes) {
-  if (bytes <= 4096) return 4096;
-  size_t c = 4096;
-  while (c < bytes) c = c + std::max<size_t>(c / 8, 4096);
-  return c;
-}
-
-BufferPtr Runtime::alloc(size_t bytes) {
-  size_t cls = size_class(std::max<size_t>(bytes, 4));
-  {
-    std::lock_guard<std::mutex> lock(pool_mu_);
-    auto it = pool_.find(cls);
-    if (it != pool_.end()) {
-      cl_mem m = it->second;
-      pool_.erase(it);
-      stats_.cached -= cls;
-      stats_.in_use += cls;
-      stats_.peak_in_use = std::max(stats_.peak_in_use, stats_.in_use);
-      stats_.reuses++;
-      return std::make_shared<Buffer>(m, cls);
-    }
-  }
-  cl_int err = CL_SUCCESS;
-  cl_mem m = clCreateBuffer(ctx_, CL_MEM_READ_WRITE, cls, nullptr, &err);
-  if (err == CL_MEM_OBJECT_ALLOCATION_FAILURE || err == CL_OUT_OF_RESOURCES) {
-    empty_cache();  // give cached buffers back and retry once
-    m = clCreateBuffer(ctx_, CL_MEM_READ_WRITE, cls, nullptr, &err);
-  }
-  if (err != CL_SUCCESS)
-    throw ClError("clCreateBuffer(" + std::to_string(cls) + " bytes)", err,
-                  "device memory in use: " + std::to_string(stats_.in_use >> 20) + " MiB");
-  std::lock_guard<std::mutex> lock(pool_mu_);
-  stats_.in_use += cls;
-  stats_.peak_in_use = std::max(stats_.peak_in_use, stats_.in_use);
-  stats_.allocations++;
-  return std::make_shared<Buffer>(m, cls);
-}
-
-void Runtime::release_to_pool(cl_mem mem, size_t bytes) {
-  std::lock_guard<std::mutex> lock(pool_mu_);
-  pool_.emplace(bytes, mem);
-  stats_.in_use -= bytes;
-  stats_.cached += bytes;
-}
-
-void Runtime::empty_cache() {
-  std::lock_guard<std::mutex> lock(pool_mu_);
-  for (auto& b : pool_) clReleaseMemObject(b.second);
-  pool_.clear();
-  stats_.cached = 0;
-}
-
-MemoryStats Runtime::memory() const {
-  std::lock_guard<std::mutex> lock(pool_mu_);
-  return stats_;
-}
-void Runtime::reset_peak() {
-  std::lock_guard<std::mutex> lock(pool_mu_);
-  stats_.peak_in_use = stats_.in_use;
-}
+BufferPtr Runtime::alloc(size_t bytes) { return std::make_shared<Buffer>(pool_.acquire(bytes), generation_); }
+void Runtime::empty_cache() { pool_.empty_cache(); }
+MemoryStats Runtime::memory() const { return pool_.stats(); }
+void Runtime::reset_peak() { pool_.reset_peak(); }
 
 void Runtime::finish() { cl_check(clFinish(queue_), "clFinish"); }
 void Runtime::flush() { cl_check(clFlush(queue_), "clFlush"); }

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "buffer_pool.h"
+
 namespace semm {
 
 // Every failed OpenCL call throws this, naming the call and the error (e.g. CL_OUT_OF_RESOURCES).
@@ -45,10 +47,11 @@ std::string describe(const DeviceInfo& d);
 // wide per-work-item register blocks, no barriers) or GPU-shaped (local-memory tiles).
 enum class KernelFlavor { Cpu, Gpu };
 
-// A device buffer from the pool. Returned to the pool (not released) when the last owner drops it.
+// A device buffer: a block of the pool. Returned to the pool (not released) when the last owner drops it.
 class Buffer {
  public:
-  Buffer(cl_mem mem, size_t bytes) : mem_(mem), bytes_(bytes) {}
+  Buffer(BufferPool::Block* b, unsigned runtime_generation)
+      : block_(b), mem_(BufferPool::mem(b)), bytes_(BufferPool::size(b)), generation_(runtime_generation) {}
   ~Buffer();
   Buffer(const Buffer&) = delete;
   Buffer& operator=(const Buffer&) = delete;
@@ -56,14 +59,12 @@ class Buffer {
   size_t bytes() const { return bytes_; }
 
  private:
+  BufferPool::Block* block_;
   cl_mem mem_;
   size_t bytes_;
+  unsigned generation_;  // which Runtime's pool it came from (Runtime::init replaces the runtime)
 };
 using BufferPtr = std::shared_ptr<Buffer>;
-
-struct MemoryStats {
-  size_t in_use = 0, peak_in_use = 0, cached = 0, allocations = 0, reuses = 0;
-};
 
 class Runtime {
  public:
@@ -89,7 +90,8 @@ class Runtime {
   cl_program compile(const std::string& label, const std::string& source, const std::string& options = "");
 
   BufferPtr alloc(size_t bytes);  // caching allocator: no clCreateBuffer per op in steady state
-  void release_to_pool(cl_mem mem, size_t bytes);
+  void release_to_pool(BufferPool::Block* b) { pool_.release(b); }
+  unsigned generation() const { return generation_; }
   void empty_cache();
   MemoryStats memory() const;
   void reset_peak();
@@ -127,9 +129,8 @@ class Runtime {
   std::map<std::string, std::pair<double, long>> profile_;
   std::map<std::string, cl_program> programs_;
   std::map<std::string, cl_kernel> kernels_;
-  mutable std::mutex pool_mu_;
-  std::multimap<size_t, cl_mem> pool_;
-  MemoryStats stats_;
+  BufferPool pool_;
+  unsigned generation_ = 0;
 };
 
 // Kernel-argument helpers: launch(k, {global...}, {local...}, args...).

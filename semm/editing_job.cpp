@@ -149,9 +149,8 @@ std::vector<std::string> run_job(const Job& j, const Model* preloaded) {
     int width = 3;
     for (int k = n - 1; k >= 1000; k /= 10) ++width;
     for (int i = 0; i < n; ++i) {
-      char b[32];
-      std::snprintf(b, sizeof b, "frame_%0*d", width, i);
-      names.push_back(b);
+      const std::string num = std::to_string(i);
+      names.push_back("frame_" + std::string(size_t(std::max(0, width - int(num.size()))), '0') + num);
     }
   };
   switch (j.command) {

@@ -1,8 +1,10 @@
 // Runtime, tape, RNG, Adam and end-to-end training.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "host/ops.h"
 #include "host/optim.h"
@@ -54,6 +56,74 @@ TEST_CASE("the caching allocator reuses freed buffers and tracks the peak") {
   CHECK(after.reuses == mid.reuses + 1);
   CHECK(after.peak_in_use >= before.in_use + 4000000);
   CHECK(after.in_use == before.in_use);
+}
+
+TEST_CASE("the pool cuts arenas into blocks, merges freed neighbours and keeps blocks apart") {
+  auto& rt = Runtime::get();
+  BufferPool pool;
+  pool.init(rt.context(), 128);
+  const size_t MiB = size_t(1) << 20;
+  // large requests: one 20 MiB arena serves four 4 MiB blocks
+  std::vector<BufferPool::Block*> b;
+  for (int i = 0; i < 4; ++i) b.push_back(pool.acquire(4 * MiB));
+  CHECK(pool.stats().allocations == 1);
+  CHECK(pool.stats().in_use == 16 * MiB);
+  // writes to each block land in that block only
+  for (int i = 0; i < 4; ++i) {
+    std::vector<float> h(MiB, float(i + 1));
+    cl_check(clEnqueueWriteBuffer(rt.queue(), BufferPool::mem(b[size_t(i)]), CL_TRUE, 0, 4 * MiB, h.data(), 0, nullptr,
+                                  nullptr), "clEnqueueWriteBuffer");
+  }
+  for (int i = 0; i < 4; ++i) {
+    std::vector<float> h(MiB);
+    cl_check(clEnqueueReadBuffer(rt.queue(), BufferPool::mem(b[size_t(i)]), CL_TRUE, 0, 4 * MiB, h.data(), 0, nullptr,
+                                 nullptr), "clEnqueueReadBuffer");
+    CHECK(h.front() == float(i + 1));
+    CHECK(h.back() == float(i + 1));
+  }
+  // two freed neighbours merge: an 8 MiB request fits in their place without a new arena
+  pool.release(b[1]), pool.release(b[2]);
+  BufferPool::Block* m = pool.acquire(8 * MiB);
+  CHECK(pool.stats().allocations == 1);
+  CHECK(pool.stats().reuses == 4);  // three from the first arena's tail, one from the merged pair
+  // a smaller request cuts a free block (its tail stays free) instead of holding a whole one
+  pool.release(m);
+  BufferPool::Block* s = pool.acquire(3 * MiB);
+  CHECK(BufferPool::size(s) == 3 * MiB);
+  CHECK(pool.stats().allocations == 1);
+  // odd sizes round up to the alignment; small ones share a 2 MiB arena
+  BufferPool::Block* t1 = pool.acquire(17 * 4);
+  BufferPool::Block* t2 = pool.acquire(65 * 4);
+  CHECK(BufferPool::size(t1) == 512);
+  CHECK(pool.stats().allocations == 2);
+  pool.release(t1), pool.release(t2), pool.release(s), pool.release(b[0]), pool.release(b[3]);
+  CHECK(pool.stats().in_use == 0);
+  CHECK(pool.stats().peak_held == 22 * MiB);
+  pool.empty_cache();  // every arena is whole again: all go back
+  CHECK(pool.stats().cached == 0);
+}
+
+TEST_CASE("the pool's footprint stays near the peak in use when sizes vary") {
+  // Whole buffers in size classes kept a set of freed buffers per class; here the sizes of
+  // one round differ from the last, as layer shapes do between the D and G steps.
+  auto& rt = Runtime::get();
+  BufferPool pool;
+  pool.init(rt.context(), 128);
+  size_t peak_live = 0;
+  for (int round = 0; round < 6; ++round) {
+    std::vector<BufferPool::Block*> live;
+    size_t bytes = 0;
+    for (int i = 0; i < 12; ++i) {
+      const size_t n = (size_t(3 + (round * 7 + i * 5) % 17) << 20) + size_t(round * 4096);
+      live.push_back(pool.acquire(n)), bytes += n;
+    }
+    peak_live = std::max(peak_live, bytes);
+    for (auto* x : live) pool.release(x);
+  }
+  const auto st = pool.stats();
+  CHECK(st.in_use == 0);
+  CHECK(double(st.peak_held) < 1.35 * double(peak_live));  // without cutting blocks: 1.52, without merging: 1.62
+  MESSAGE("peak live " << (peak_live >> 20) << " MiB, peak held " << (st.peak_held >> 20) << " MiB");
 }
 
 TEST_CASE("RNG: device draws equal the host mirror bit for bit, and look right") {
