@@ -306,8 +306,10 @@ int run_training(const TrainRunOptions& o) {
         std::fprintf(stderr, "held-out synthetic (%d maps) after %ld iterations: reconstruction L1 (displacement) %.5f, line F1@1px %.3f\n",
                      e.n, iter, e.l1_disp, e.f1_1px);
       }
-      std::fprintf(stderr, "semm train: done, %ld iterations (%.2f s per iteration); %s\n", iter,
-                   done > 0 ? step_seconds / double(done) : 0.0, latest.c_str());
+      const MemoryStats mem = Runtime::get().memory();
+      std::fprintf(stderr, "semm train: done, %ld iterations (%.2f s per iteration, device memory peak %.2f GiB held, "
+                   "%.2f GiB in live tensors); %s\n", iter, done > 0 ? step_seconds / double(done) : 0.0,
+                   double(mem.peak_held) / double(1 << 30), double(mem.peak_in_use) / double(1 << 30), latest.c_str());
     }
     return rc;
   } catch (const NonFiniteError& e) {
