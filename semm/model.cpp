@@ -96,11 +96,18 @@ SafetensorsFile Model::to_safetensors() const {
   return f;
 }
 
-void Model::save(const std::string& path, const SafetensorsFile& extra) const {
-  SafetensorsFile f = to_safetensors();
-  for (auto& [k, v] : extra.metadata) f.metadata[k] = v;
-  for (auto& [k, v] : extra.tensors) f.tensors["extra." + k] = v;
-  write_safetensors(path, f);
+void Model::save(const std::string& path, const std::map<std::string, std::string>& extra_metadata,
+                 const std::map<std::string, Tensor>& extra_tensors) const {
+  std::map<std::string, std::string> meta = config_.to_metadata();
+  meta["format"] = "semm-cpp";
+  for (auto& [k, v] : extra_metadata) meta[k] = v;
+  std::map<std::string, TensorSource> src;
+  for (auto& s : param_specs(config_)) {
+    const Tensor& t = params_.at(s.name);
+    src[s.name] = {s.torch_shape, nullptr, [&t] { return t.to_host(); }};
+  }
+  for (auto& [k, t] : extra_tensors) src["extra." + k] = {t.shape(), nullptr, [&t = t] { return t.to_host(); }};
+  write_safetensors_streamed(path, meta, src);
 }
 
 std::vector<Tensor> Model::parameters(const std::string& net) const {

@@ -24,8 +24,10 @@ class Model {
   static Model load(const std::string& path);
   // Weights of the golden fixture format (manifest.json + state_dict/*.f32).
   static Model from_fixture(const std::string& dir, const SemmConfig& config);
-  // Writes weights (original shapes) + configuration metadata (+ extra tensors / metadata) atomically.
-  void save(const std::string& path, const SafetensorsFile& extra = {}) const;
+  // Writes weights (original shapes) + configuration metadata (+ extra metadata, + extra device
+  // tensors as "extra.<name>") atomically, downloading one tensor at a time.
+  void save(const std::string& path, const std::map<std::string, std::string>& extra_metadata = {},
+            const std::map<std::string, Tensor>& extra_tensors = {}) const;
   SafetensorsFile to_safetensors() const;
 
   const SemmConfig& config() const { return config_; }

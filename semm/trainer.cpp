@@ -142,25 +142,25 @@ StepReport Trainer::step(const std::vector<TrainBatch>& chunks) {
 }
 
 void Trainer::save(const std::string& path, const std::map<std::string, std::string>& meta) const {
-  SafetensorsFile extra;
-  extra.metadata = meta;
-  extra.metadata["calls"] = std::to_string(calls_);
-  extra.metadata["d_steps"] = std::to_string(d_steps_);
-  extra.metadata["rng_seed"] = std::to_string(rng_.seed());
-  extra.metadata["rng_offset"] = std::to_string(rng_.offset());
-  extra.metadata["noise_offset"] = std::to_string(noise_rng_[size_t(local_[0])].offset());  // equal for every chunk
-  extra.metadata["freeze_tage"] = opt_.freeze_tage ? "1" : "0";
+  std::map<std::string, std::string> md = meta;
+  std::map<std::string, Tensor> state;  // device tensors, downloaded one at a time by save
+  md["calls"] = std::to_string(calls_);
+  md["d_steps"] = std::to_string(d_steps_);
+  md["rng_seed"] = std::to_string(rng_.seed());
+  md["rng_offset"] = std::to_string(rng_.offset());
+  md["noise_offset"] = std::to_string(noise_rng_[size_t(local_[0])].offset());  // equal for every chunk
+  md["freeze_tage"] = opt_.freeze_tage ? "1" : "0";
   for (auto* o : {&opt_g_, &opt_d_}) {
     const char* tag = o == &opt_g_ ? "adam_g" : "adam_d";
     const AdamGroup& g = o->groups()[0];
-    extra.metadata[std::string(tag) + "_step"] = std::to_string(g.step);
+    md[std::string(tag) + "_step"] = std::to_string(g.step);
     const auto& names = o == &opt_g_ ? g_names_ : d_names_;
     for (size_t i = 0; i < g.m.size(); ++i) {
-      extra.tensors[std::string(tag) + ".m." + names[i]] = {g.m[i].shape(), g.m[i].to_host()};
-      extra.tensors[std::string(tag) + ".v." + names[i]] = {g.v[i].shape(), g.v[i].to_host()};
+      state[std::string(tag) + ".m." + names[i]] = g.m[i];
+      state[std::string(tag) + ".v." + names[i]] = g.v[i];
     }
   }
-  m_.save(path, extra);
+  m_.save(path, md, state);
 }
 
 std::map<std::string, std::string> Trainer::load(const std::string& path) {

@@ -96,6 +96,35 @@ TEST_CASE("checkpoint round trip is exact and every corruption is a clear error"
   CHECK(error_of([&] { Model::load(d + "/nometa.safetensors"); }).find("metadata lacks") != std::string::npos);
 }
 
+TEST_CASE("a streamed safetensors write fetches each tensor once, in order, and leaves nothing on a bad one") {
+  const std::string d = tmpdir("stream");
+  std::vector<std::string> order;
+  auto src = [&](const std::string& name, Shape shape, size_t n) {
+    return TensorSource{shape, nullptr, [&order, name, n] {
+                          order.push_back(name);
+                          std::vector<float> v(n);
+                          for (size_t i = 0; i < n; ++i) v[i] = float(i) + 0.5f * float(name.size());
+                          return v;
+                        }};
+  };
+  std::map<std::string, TensorSource> t{{"b", src("b", {3, 17}, 51)}, {"a", src("a", {1}, 1)}, {"c", src("cc", {65}, 65)}};
+  write_safetensors_streamed(d + "/ok.safetensors", {{"k", "v"}}, t);
+  CHECK(order == std::vector<std::string>{"a", "b", "cc"});  // file order = name order, once each
+  SafetensorsFile f = read_safetensors(d + "/ok.safetensors");
+  CHECK(f.metadata.at("k") == "v");
+  REQUIRE(f.tensors.size() == 3);
+  CHECK(f.tensors.at("b").shape == Shape{3, 17});
+  CHECK(f.tensors.at("b").data[50] == 50.5f);
+  CHECK(f.tensors.at("c").data[64] == 65.f);
+  // a source that returns the wrong number of values: an error naming it, and no file (nor temp file)
+  t["b"] = src("b", {3, 17}, 50);
+  const std::string e = error_of([&] { write_safetensors_streamed(d + "/bad.safetensors", {}, t); });
+  CHECK(e.find("tensor 'b' has 50 values") != std::string::npos);
+  size_t files = 0;
+  for (auto& x : fs::directory_iterator(d)) files += x.path().filename() != "ok.safetensors";
+  CHECK(files == 0);
+}
+
 TEST_CASE("the editing API reproduces the original's reconstruction and edits") {
   SEMM_REQUIRE_SHARED("model API parity");
   std::string dir = semm::test::shared_dir() + "/golden/small";
