@@ -52,8 +52,9 @@ static Model from_tensors(const std::string& path, const SemmConfig& c,
   return m;
 }
 
-Model Model::load(const std::string& path) {
-  SafetensorsFile f = read_safetensors(path);
+Model Model::load(const std::string& path) { return load(path, read_safetensors(path)); }
+
+Model Model::load(const std::string& path, const SafetensorsFile& f) {
   SemmConfig c;
   try {
     c = SemmConfig::from_metadata(f.metadata);

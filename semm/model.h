@@ -22,6 +22,8 @@ class Model {
   // Loads weights and configuration from a safetensors checkpoint; every missing, unexpected or
   // mis-shaped tensor is reported (all of them, naming the file) instead of a partial load.
   static Model load(const std::string& path);
+  // The same from a file already read (path names it in errors).
+  static Model load(const std::string& path, const SafetensorsFile& f);
   // Weights of the golden fixture format (manifest.json + state_dict/*.f32).
   static Model from_fixture(const std::string& dir, const SemmConfig& config);
   // Writes weights (original shapes) + configuration metadata (+ extra metadata, + extra device

@@ -165,7 +165,7 @@ void Trainer::save(const std::string& path, const std::map<std::string, std::str
 
 std::map<std::string, std::string> Trainer::load(const std::string& path) {
   SafetensorsFile f = read_safetensors(path);
-  Model loaded = Model::load(path);  // validates every weight
+  Model loaded = Model::load(path, f);  // validates every weight
   if (loaded.config().to_metadata() != m_.config().to_metadata())
     throw std::runtime_error(path + ": checkpoint configuration differs from the run's");
   for (auto& [n, t] : m_.params()) t.copy_from(loaded.params().at(n));
