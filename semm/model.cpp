@@ -89,14 +89,6 @@ Model Model::from_fixture(const std::string& dir, const SemmConfig& c) {
   return m;
 }
 
-SafetensorsFile Model::to_safetensors() const {
-  SafetensorsFile f;
-  f.metadata = config_.to_metadata();
-  f.metadata["format"] = "semm-cpp";
-  for (auto& s : param_specs(config_)) f.tensors[s.name] = {s.torch_shape, params_.at(s.name).to_host()};
-  return f;
-}
-
 void Model::save(const std::string& path, const std::map<std::string, std::string>& extra_metadata,
                  const std::map<std::string, Tensor>& extra_tensors) const {
   std::map<std::string, std::string> meta = config_.to_metadata();

@@ -30,7 +30,6 @@ class Model {
   // tensors as "extra.<name>") atomically, downloading one tensor at a time.
   void save(const std::string& path, const std::map<std::string, std::string>& extra_metadata = {},
             const std::map<std::string, Tensor>& extra_tensors = {}) const;
-  SafetensorsFile to_safetensors() const;
 
   const SemmConfig& config() const { return config_; }
   ParamMap& params() { return params_; }
