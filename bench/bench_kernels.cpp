@@ -7,7 +7,7 @@
 // One machine-readable line per case:
 //   BENCH case=<name> unit=GFLOP/s ours=<v> ref=<v|none> speedup=<ours/ref|none>
 // Timing: warm-up launch (excludes the PoCL compile), then repeated enqueues waited for once
-// with Runtime::finish(); best of several trials.
+// with Runtime::finish(); best of several trials (SEMM_BENCH_TRIALS=n: best of n single calls).
 #include <unistd.h>
 
 #include <algorithm>
@@ -50,8 +50,11 @@ double now_s() { return std::chrono::duration<double>(Clock::now().time_since_ep
 double time_best(const std::function<void()>& fn, const std::function<void()>& sync) {
   fn();  // warm-up: compile, pool allocations, first touch
   sync();
-  const int trials = g_quick ? 2 : 4;
-  const double min_trial_s = g_quick ? 0.15 : 0.4;
+  // SEMM_BENCH_TRIALS=n: n single-call trials instead (the fastest one counts), steadier on a
+  // machine whose speed drifts within a run
+  const char* single = std::getenv("SEMM_BENCH_TRIALS");
+  const int trials = single ? std::max(1, std::atoi(single)) : g_quick ? 2 : 4;
+  const double min_trial_s = single ? 0.0 : g_quick ? 0.15 : 0.4;
   double best = 1e30;
   // estimate the cost of one call
   double t0 = now_s();

@@ -106,6 +106,19 @@ void pack_b(int tb, int N, int K, int n0, int nblocks, __global const float* B, 
   }
 }
 
+// One k step of the micro-kernel: VN vectors of the B panel, RM broadcasts of the A panel.
+#define GEMM_K_STEP                                                   \
+  {                                                                   \
+    float16 bv[VN];                                                   \
+    _Pragma("unroll") for (int v = 0; v < VN; ++v) bv[v] = vload16(v, bp); \
+    _Pragma("unroll") for (int r = 0; r < RM; ++r) {                  \
+      const float16 av = (float16)(a[r]);                             \
+      _Pragma("unroll") for (int v = 0; v < VN; ++v) acc[r][v] = fma(av, bv[v], acc[r][v]); \
+    }                                                                 \
+    a += RM;                                                          \
+    bp += ldbp;                                                       \
+  }
+
 // C[b][m, n] = alpha * sum_k Ap * Bpanel + beta * C (beta == 0: C is not read).
 // Work-item (i, nb, b) computes row blocks mb0 + i*mcount ... (+ mcount - 1) against panel nb.
 // Panel nb covers the columns n0 = nbase + nb*NB ...; with shift != 0 (in-place B, N >= NB) the
@@ -173,25 +186,35 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
       __global const float* a = Ap + (long)b * strideAp + (long)mb * K * RM;
       __global const float* bp = bpw;
 
+      // C tiles come from memory (rows ldc apart): the first tile of a work-item is prefetched
+      // (to L2) here, every later one a line at a time during the previous tile's K loop (below),
+      // so the misses overlap FMAs instead of stalling the epilogue. 2048^3 on one thread: 119 ->
+      // 133 GFLOP/s, the same as with C's loads and stores removed.
+      if (mb == mfirst && m0 + RM <= M && !ctr && ns == n0 && n0 + NB <= N) {
+#pragma unroll
+        for (int r = 0; r < RM; ++r) {
+          __global const float* c = C + (long)(m0 + r) * ldc + n0;
+#pragma unroll
+          for (int v = 0; v < VN; ++v) __builtin_prefetch(c + 16 * v, 0, 2);
+        }
+      }
       float16 acc[RM][VN];
 #pragma unroll
       for (int r = 0; r < RM; ++r)
 #pragma unroll
         for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
 
-      for (int k = 0; k < K; ++k) {
-        float16 bv[VN];
-#pragma unroll
-        for (int v = 0; v < VN; ++v) bv[v] = vload16(v, bp);
-#pragma unroll
-        for (int r = 0; r < RM; ++r) {
-          const float16 av = (float16)(a[r]);
-#pragma unroll
-          for (int v = 0; v < VN; ++v) acc[r][v] = fma(av, bv[v], acc[r][v]);
+      int k = 0;
+      if (mb + 1 < mlast && m0 + 2 * RM <= M && !ctr && ns == n0 && n0 + NB <= N) {
+        __global const float* cn = C + (long)(m0 + RM) * ldc + n0;
+        const int step = clamp(K / (RM * VN), 1, 16);
+        for (int pf = 0; pf < RM * VN && k + step <= K; ++pf) {
+          __builtin_prefetch(cn + (long)(pf / VN) * ldc + (pf % VN) * 16, 0, 2);
+          for (int kk = 0; kk < step; ++kk, ++k) GEMM_K_STEP
         }
-        a += RM;
-        bp += ldbp;
       }
+      for (; k < K; ++k) GEMM_K_STEP
+#undef GEMM_K_STEP
 
       const bool full = (m0 + RM <= M) && (ns == n0) && (n0 + NB <= N) && !ctr;
       if (full) {
