@@ -12,7 +12,8 @@
 // Forward:       y  = conv3x3(xp = pad(x),  w)
 // Backward data: gx = conv3x3(xp = pad(gy), w transposed (c <-> o) and flipped (t -> 8-t)), read in place
 // Backward weight: gw[o][c][t] = sum_n sum_p gyp[n][o][p] * xp[n][c][p + ky*Wp + kx], where gyp is
-//                 gy in the flattened layout (zeros at ox >= W and past H*Wp), accumulated in
+//                 gy in the flattened layout (zeros at ox >= W and past H*Wp) with the RW out
+//                 channels of a work-item interleaved per 16 positions (interleave_rows), accumulated in
 //                 float16 lanes along p, reduced at the end; pixel chunks write partial sums
 //                 that reduce_partials adds up (no atomics).
 #ifndef RO
@@ -205,6 +206,40 @@ inline float16 hsum16(float16* v) {
   return (float16)(c[0].even, c[1].even) + (float16)(c[0].odd, c[1].odd);
 }
 
+// gy in the flattened layout of the backward weight, the RW out channels of a block interleaved
+// per 16 positions: gyi[n][ob][p/16][r][p%16] = gy[n][ob*RW + r][oy][ox] for p = oy*Wp + ox,
+// zero at ox >= W, past H*Wp (up to Lp, a multiple of 16) and past O. One stream per block
+// instead of RW row streams: 1.0-1.2x on most SEMM layers (c128 32^2: 141 -> 166 GFLOP/s,
+// c512 4^2 batch 4: 148 -> 180), 0.9x at c32 256^2 batch 1, where the copy costs more than it saves.
+// Work-item n*OB + ob.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void interleave_rows(int O, int OB, int H, int W, int Wp, int Lp, __global const float* gy, __global float* gyi) {
+  const int item = get_global_id(0), n = item / OB, ob = item - n * OB;
+  gyi += (long)item * RW * Lp;
+  __global const float* src[RW];
+  bool valid[RW];
+#pragma unroll
+  for (int r = 0; r < RW; ++r) {
+    valid[r] = ob * RW + r < O;
+    src[r] = gy + ((long)n * O + min(ob * RW + r, O - 1)) * H * W;
+  }
+  for (int qb = 0; qb < Lp / 16; ++qb) {
+    const int p0 = qb * 16, oy = p0 / Wp, ox = p0 - oy * Wp;
+    __global float* dst = gyi + qb * 16 * RW;
+    if (oy < H && ox + 16 <= W) {  // the block lies inside one row: vectors
+#pragma unroll
+      for (int r = 0; r < RW; ++r) vstore16(valid[r] ? vload16(0, src[r] + (long)oy * W + ox) : (float16)(0.f), r, dst);
+      continue;
+    }
+    for (int j = 0; j < 16; ++j) {
+      const int p = p0 + j, y = p / Wp, x = p - y * Wp;
+      const bool in = y < H && x < W;
+#pragma unroll
+      for (int r = 0; r < RW; ++r) dst[r * 16 + j] = in && valid[r] ? src[r][(long)y * W + x] : 0.f;
+    }
+  }
+}
+
 // Partial weight gradient of one chunk (images [ng*ipc, ...), flattened pixels [pc*pch, ...)):
 // part[chunk][o][c][t] for RW out channels x cc in channels per work-item.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
@@ -218,10 +253,7 @@ void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch,
 #ifdef S2
   const int PQ = XS / 4;
 #endif
-  const int o0 = obk * RW;
-  int orow[RW];
-#pragma unroll
-  for (int r = 0; r < RW; ++r) orow[r] = min(o0 + r, O - 1);  // past the end: recompute the last, not stored
+  const int o0 = obk * RW, OB = (O + RW - 1) / RW;
   part += (long)chunk * O * C * 9;
   const int c1 = min(C, (cb + 1) * cc);
   for (int c = cb * cc; c < c1; ++c) {
@@ -232,11 +264,9 @@ void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch,
       for (int t = 0; t < 9; ++t) acc[r][t] = (float16)(0.f);
     for (int n = n0; n < n1; ++n) {
       __global const float* xs = xp + ((long)n * C + c) * XS;
-      __global const float* g0 = gyp + ((long)n * O + orow[0]) * Lp;
-      __global const float* g1 = gyp + ((long)n * O + orow[1]) * Lp;
-      __global const float* g2 = gyp + ((long)n * O + orow[2]) * Lp;
+      __global const float* gi = gyp + ((long)n * OB + obk) * RW * Lp;  // interleave_rows
       for (int q = q0; q < q1; q += 16) {
-        const float16 gv0 = vload16(0, g0 + q), gv1 = vload16(0, g1 + q), gv2 = vload16(0, g2 + q);
+        const float16 gv0 = vload16(0, gi + q * RW), gv1 = vload16(1, gi + q * RW), gv2 = vload16(2, gi + q * RW);
 #pragma unroll
         for (int ky = 0; ky < 3; ++ky)
 #pragma unroll

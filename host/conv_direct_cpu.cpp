@@ -123,13 +123,14 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
 // plane stride XS, row stride OW + wpad; build opts), for an OH x OW output.
 void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const std::string& opts, cl_mem gy, cl_mem gw) {
   auto& rt = Runtime::get();
-  cl_kernel krp = rt.kernel("conv_direct_cpu", "repitch", options());
+  cl_kernel kil = rt.kernel("conv_direct_cpu", "interleave_rows", options());
   cl_kernel kbw = rt.kernel("conv_direct_cpu", "conv3x3_bwd_w", opts);
   cl_kernel krd = rt.kernel("conv_direct_cpu", "reduce_partials", options());
   const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW, Wp = W + wpad;
   const int Lp = int(round_up(size_t(H) * Wp, 16));  // flattened gy plane, zero at ox >= W
-  BufferPtr gyp = rt.alloc(size_t(N) * O * Lp * sizeof(float));
-  launch(krp, {size_t(N) * O}, {1}, H, W, 0, 0, Wp, Lp, gy, long(0), gyp->mem());
+  const int OB = int(cdiv(size_t(O), kRW));
+  BufferPtr gyp = rt.alloc(size_t(N) * OB * kRW * Lp * sizeof(float));  // kRW rows interleaved per block
+  launch(kil, {size_t(N) * OB}, {1}, O, OB, H, W, Wp, Lp, gy, gyp->mem());
 
   // Pixel chunks whose gy and x rows (all channels) fit the L2 budget; small planes group images.
   const int pch_max = std::max(256, int(kL2Budget / (size_t(O + C) * sizeof(float))) / 16 * 16);
