@@ -188,8 +188,8 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
 
       // C tiles come from memory (rows ldc apart): the first tile of a work-item is prefetched
       // (to L2) here, every later one a line at a time during the previous tile's K loop (below),
-      // so the misses overlap FMAs instead of stalling the epilogue. 2048^3 on one thread: 119 ->
-      // 133 GFLOP/s, the same as with C's loads and stores removed.
+      // so the misses overlap FMAs instead of stalling the epilogue. 2048^3 on one thread: about
+      // 118 -> 128 GFLOP/s (medians of 6 alternating runs).
       if (mb == mfirst && m0 + RM <= M && !ctr && ns == n0 && n0 + NB <= N) {
 #pragma unroll
         for (int r = 0; r < RM; ++r) {
