@@ -181,6 +181,8 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
     const int mblocks = (M + RM - 1) / RM;
     const int mfirst = mb0 + get_global_id(0) * mcount;
     const int mlast = min(mblocks, mfirst + mcount);
+    // this panel's C columns are whole vectors in place (C tiles can be prefetched and stored as rows)
+    const bool cvec = ns == n0 && n0 + NB <= N && !ctr;
     for (int mb = mfirst; mb < mlast; ++mb) {
       const int m0 = mb * RM;
       __global const float* a = Ap + (long)b * strideAp + (long)mb * K * RM;
@@ -190,7 +192,7 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
       // (to L2) here, every later one a line at a time during the previous tile's K loop (below),
       // so the misses overlap FMAs instead of stalling the epilogue. 2048^3 on one thread: about
       // 118 -> 128 GFLOP/s (medians of 6 alternating runs).
-      if (mb == mfirst && m0 + RM <= M && !ctr && ns == n0 && n0 + NB <= N) {
+      if (mb == mfirst && cvec && m0 + RM <= M) {
 #pragma unroll
         for (int r = 0; r < RM; ++r) {
           __global const float* c = C + (long)(m0 + r) * ldc + n0;
@@ -205,7 +207,7 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
         for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
 
       int k = 0;
-      if (mb + 1 < mlast && m0 + 2 * RM <= M && !ctr && ns == n0 && n0 + NB <= N) {
+      if (mb + 1 < mlast && cvec && m0 + 2 * RM <= M) {
         __global const float* cn = C + (long)(m0 + RM) * ldc + n0;
         const int step = clamp(K / (RM * VN), 1, 16);
         for (int pf = 0; pf < RM * VN && k + step <= K; ++pf) {
@@ -214,10 +216,8 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
         }
       }
       for (; k < K; ++k) GEMM_K_STEP
-#undef GEMM_K_STEP
 
-      const bool full = (m0 + RM <= M) && (ns == n0) && (n0 + NB <= N) && !ctr;
-      if (full) {
+      if (cvec && m0 + RM <= M) {
 #pragma unroll
         for (int r = 0; r < RM; ++r) {
           __global float* c = C + (long)(m0 + r) * ldc + n0;
@@ -249,6 +249,8 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
     }
   }
 }
+
+#undef GEMM_K_STEP
 
 // Split-K epilogue: C[m, n] = sum_s P[s][m][n] + beta * C[m, n] (P is S x M x N, contiguous);
 // work-item (row m, 16-column block j), partials added in order s = 0 .. S-1.
