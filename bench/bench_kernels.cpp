@@ -342,6 +342,15 @@ void bench_conv(ConvPass pass, int Nb, int C, int H, int W, int st = 1, int O = 
   if (pass == ConvPass::BwdData) fn = [&] { conv2d_backward_data_raw(d, y->mem(), w->mem(), x->mem()); };
   if (pass == ConvPass::BwdWeight) fn = [&] { conv2d_backward_weight_raw(d, x->mem(), y->mem(), w->mem()); };
   double t = time_best(fn, dev_sync);
+  // Where the default path is Winograd (stride 1, fwd / bwd data, >= 64 in channels, W >= 32: see
+  // host/conv_direct_cpu.cpp), the direct kernel too, as <name>_direct.
+  const int cin = pass == ConvPass::BwdData ? O : C;
+  if (st == 1 && pass != ConvPass::BwdWeight && cin >= 64 && W >= 32 && H % 2 == 0 && W % 2 == 0) {
+    const bool was = detail::set_conv_winograd(false);
+    const double td = time_best(fn, dev_sync);
+    detail::set_conv_winograd(was);
+    report(name + "_direct", flop / td * 1e-9, 0);
+  }
   double ref = 0;
 #ifdef SEMM_HAVE_BLAS
   if (!g_no_ref) {
@@ -445,7 +454,7 @@ int main(int argc, char** argv) {
   struct L {
     int C, H;
   };
-  std::vector<L> layers = {{32, 256}, {64, 128}, {128, 64}, {128, 32}, {256, 16}, {512, 8}, {512, 4}};
+  std::vector<L> layers = {{32, 256}, {64, 128}, {128, 64}, {128, 32}, {256, 32}, {256, 16}, {512, 8}, {512, 4}};
   if (g_quick) layers = {{32, 256}, {128, 64}, {512, 8}};
   const int batches[] = {1, 4};
   for (ConvPass p : {ConvPass::Fwd, ConvPass::BwdData, ConvPass::BwdWeight})

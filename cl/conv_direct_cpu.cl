@@ -367,7 +367,11 @@ void phase_split(int H, int W, int pad, int PH, int Wq, int PQ, __global const f
     }
     __global const float* s = src + (long)sy * W;
     int j = 0;
-    if (pad) r0[0] = 0.f, r1[0] = s[0], j = 1;  // column -1 is padding
+    for (; j < (pad + 1) / 2; ++j) {  // columns left of the image (pad 1: column -1; pad 2: -2, -1)
+      const int x0 = 2 * j - pad, x1 = x0 + 1;
+      r0[j] = x0 >= 0 && x0 < W ? s[x0] : 0.f;
+      r1[j] = x1 >= 0 && x1 < W ? s[x1] : 0.f;
+    }
     // whole blocks: 16 outputs per phase from src[2j - pad .. 2j - pad + 31]
     for (; j + 16 <= Wq && 2 * j - pad + 32 <= W; j += 16) {
       const float16 u = vload16(0, s + 2 * j - pad), v = vload16(0, s + 2 * j - pad + 16);

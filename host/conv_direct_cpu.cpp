@@ -3,6 +3,8 @@
 // Every other case returns false and the caller falls back to im2col + GEMM. Nothing here waits:
 // scratch buffers stay referenced until their kernels are enqueued (the queue is in order).
 #include <algorithm>
+#include <atomic>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,15 @@ constexpr int kSmallPlane = 256;               // backward weight on planes up t
 constexpr int kPackMaxInC = 32;                // stride-1 forward: packed weights up to this many in channels
 constexpr long kPackMinPixels = 4096;          // ... and from this many output pixels (N x H x W)
 constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in channels x segments per work-item
+// Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) for stride-1 forward / backward data from this many
+// in channels and tile columns (W >= 32). Measured against the direct kernel (batch 4, effective
+// GFLOP/s): c128 64^2 311-359 vs 185-273, c128 32^2 334-383 vs 162-185, c64 128^2 234 vs 218;
+// c32 256^2 157-191 vs 222 (too little work per transformed tile), 4x4 images 29 vs 92 (lanes).
+constexpr int kWinoRO = 12;       // out channels per GEMM block
+constexpr int kWinoVT = 2;        // vectors of 16 tiles per job
+constexpr int kWinoMinC = 64;
+constexpr int kWinoMinTW = 16;
+constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
 const std::string& options() {
   static const std::string o = "-DRO=" + std::to_string(kRO) + " -DVN=" + std::to_string(kVN);
@@ -37,6 +48,20 @@ const std::string& options_s2() {
   static const std::string o = "-DRO=" + std::to_string(kRO_S2) + " -DVN=" + std::to_string(kVN) + " -DS2";
   return o;
 }
+
+const std::string& options_wino() {
+  static const std::string o = "-DRO=" + std::to_string(kWinoRO) + " -DVT=" + std::to_string(kWinoVT);
+  return o;
+}
+// SEMM_WINOGRAD=0 keeps every stride-1 convolution on the direct kernel (also settable at run time).
+std::atomic<int>& winograd_flag() {
+  static std::atomic<int> on{[] {
+    const char* e = std::getenv("SEMM_WINOGRAD");
+    return e && std::string(e) == "0" ? 0 : 1;
+  }()};
+  return on;
+}
+bool winograd_enabled() { return winograd_flag().load() != 0; }
 
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 // 3x3 with the given stride and zero padding 1 or 0 (e.g. after an explicit reflection pad or blur).
@@ -119,6 +144,43 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   launch(kcv, {size_t(G), cdiv(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode,
          G, int(S), spw, xp, w, flip, out, long(0));
 }
+// out (N, OUTC, H, W) = the stride-1 3x3 convolution of src (planes of SH x SW, zero-bordered by
+// spad on each side, so SH + 2 spad - 2 = H) with w (flip as in conv3x3_bordered), by Winograd
+// F(2x2, 3x3); false (nothing queued) where the direct kernel is the faster one.
+bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH, int SW, int spad, cl_mem w, int flip,
+                      cl_mem out) {
+  if (!winograd_enabled() || H % 2 || W % 2 || INC < kWinoMinC || W / 2 < kWinoMinTW || spad > 2) return false;
+  auto& rt = Runtime::get();
+  const int TH = H / 2, TW = W / 2, TWp = TW + 1;
+  BufferPtr xq = phase_split(N * INC, SH, SW, spad, TH, TW, src);
+  const int PQ = phase_plane(TH, TW);
+  // Vectors of 16 tiles along tile rows unless the row tails waste more lanes than flattening.
+  const int nvr = int(cdiv(size_t(TW), 16));
+  const double row_use = double(TW) / (nvr * 16.0);
+  const double flat_use = double(TH) * TW / double(round_up(size_t(TH) * TWp, 16));
+  const int rowmode = TW >= 16 && row_use >= flat_use;
+  const size_t nvec = rowmode ? size_t(TH) * nvr : cdiv(size_t(TH) * TWp, 16);
+  const int nblk = int(cdiv(nvec, kWinoVT));
+  const int OBN = int(cdiv(size_t(OUTC), kWinoRO));
+  // Few jobs (small images): split the out-channel blocks too, while each keeps >= 4 of them.
+  int nobg = 1;
+  while (size_t(N) * nblk * nobg < kWinoItems && OBN / (2 * nobg) >= 4) nobg *= 2;
+  const size_t jobs = size_t(N) * nblk * nobg, items = std::min(jobs, kWinoItems);
+  const int TB = 16 * kWinoVT;
+  BufferPtr up = rt.alloc(size_t(16) * OBN * INC * kWinoRO * sizeof(float));
+  launch(rt.kernel("conv_wino_cpu", "wino_weights", options_wino()), {size_t(OBN), size_t(INC)}, {1, 1}, INC, OUTC,
+         OBN, flip, w, up->mem());
+  BufferPtr scratch = rt.alloc(items * size_t(16) * (size_t(INC) + kWinoRO) * TB * sizeof(float));
+  rt.set_profile_tag([&] {
+    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
+           std::to_string(H) + "x" + std::to_string(W) + (flip == 1 ? " bwd_data" : "") +
+           " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W) + " (direct-equivalent)";
+  });
+  launch(rt.kernel("conv_wino_cpu", "wino_fwd", options_wino()), {items}, {1}, INC, OUTC, TH, TW, PQ, nblk, int(jobs),
+         OBN, rowmode, nvr, nobg, xq->mem(), up->mem(), scratch->mem(), out);
+  return true;
+}
+
 // gw = sum over images and output pixels of gy x the 3x3 taps of xp (bordered or phase-split,
 // plane stride XS, row stride OW + wpad; build opts), for an OH x OW output.
 void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const std::string& opts, cl_mem gy, cl_mem gw) {
@@ -161,6 +223,7 @@ BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int
 BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src) {
   return phase_split(planes, H, W, pad, OH, OW, src);
 }
+bool set_conv_winograd(bool on) { return winograd_flag().exchange(on ? 1 : 0) != 0; }
 }  // namespace detail
 
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
@@ -170,6 +233,7 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
     return true;
   }
   if (!is_direct_3x3(d)) return false;
+  if (conv3x3_winograd(d.N, d.C, d.O, d.OH, d.OW, x, d.H, d.W, d.pad, w, 0, y)) return true;
   BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
   conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
   return true;
@@ -181,6 +245,7 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
   if (!is_direct_3x3(d)) return false;
   // The adjoint of a 3x3 stride-1 convolution with pad p is the 3x3 convolution of gy bordered
   // by 2 - p zeros, with the weight transposed (c <-> o) and flipped; its output is H x W.
+  if (conv3x3_winograd(d.N, d.O, d.C, d.H, d.W, gy, d.OH, d.OW, 2 - d.pad, w, 1, gx)) return true;
   BufferPtr gp = bordered(d.N * d.O, d.OH, d.OW, 2 - d.pad, d.H, d.W, gy);
   conv3x3_bordered(d.N, d.O, d.C, d.H, d.W, gp->mem(), w, 1, gx);
   return true;

@@ -366,6 +366,15 @@ std::vector<ConvCase> conv_cases() {
       {1, 10, 10, 257, 130, 0, 2},                        // backward weight in several pixel chunks; packed weights
       {2, 3, 13, 129, 65, 1, 2},                          // packed weights, pad 1
       {2, 180, 180, 9, 9, 0, 2},                          // weights over the L2 budget
+      // Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl): >= 64 in channels, W >= 32, even sizes
+      {1, 64, 31, 2, 32},     // one tile row, out channels not a multiple of the block
+      {2, 65, 17, 6, 34},     // tile vectors across tile rows (flattened)
+      {1, 64, 40, 4, 64},     // vectors along tile rows
+      {2, 64, 24, 4, 80},     // ... with a partial last vector per row
+      {1, 64, 100, 2, 32},    // out-channel blocks split over work-items
+      {2, 20, 64, 4, 64},     // backward data only (64 in channels there)
+      {1, 64, 20, 6, 66, 0},  // pad 0: backward data reads gy bordered by 2
+      {1, 70, 66, 3, 34, 0},  // odd output height: stays on the direct kernels
   };
 }
 

@@ -1,0 +1,182 @@
+// CPU-shaped Winograd F(2x2, 3x3) for stride-1 3x3 convolutions (cross-correlation), the shape of
+// cl/gemm_cpu.cl: work-group size 1, no local memory, no barriers, float16 accumulators.
+// Y = A^T [U (.) V] A per 2x2 output tile, with U = G g G^T (4x4 per (out, in) channel pair, from
+// wino_weights) and V = B^T d B of the tile's 4x4 input patch d; 16 products per tile instead of
+// 36, so a layer runs 2.25x fewer multiply-adds than the direct kernel (cl/conv_direct_cpu.cl).
+//   B^T = [1 0 -1 0; 0 1 1 0; 0 -1 1 0; 0 1 0 -1], G = [1 0 0; .5 .5 .5; .5 -.5 .5; 0 0 1],
+//   A^T = [1 1 1 0; 0 1 -1 -1].
+// Input: the phase split of the zero-bordered input (phase_split in cl/conv_direct_cpu.cl), per
+// plane 4 phases of PQ floats, phase (a, b)[i][k] = xpad[2i+a][2k+b] with row stride TWp = TW + 1:
+// tile (ty, tx) reads rows ty, ty+1 and columns tx, tx+1 of each phase, so 16 adjacent tiles are
+// one contiguous vector per (phase, row, column) offset.
+// Work-item: a loop over jobs (one job = VT vectors of 16 tiles of one image, and a range of
+// out-channel blocks of RO): transform the job's input into its scratch (V: 16 x C x TB), then
+// per out-channel block 16 GEMMs (RO x C) x (C x TB) into scratch M, then the output transform.
+// rowmode: vectors along tile rows (nvr per row; whole vectors store as vectors), otherwise they
+// tile the flattened phase plane (small images; garbage lanes at tx == TW are not stored).
+#ifndef RO
+#define RO 12
+#endif
+#ifndef VT
+#define VT 2
+#endif
+#define TB (16 * VT)  // tiles per job
+
+// U[xi][ob][ci][r] = (G g G^T)[xi] for out channel oc = ob*RO + r (0 past OUTC), g the 3x3 kernel:
+//   flip == 0: w is (OUTC, INC, 3, 3), g = w[oc][ci]
+//   flip == 1: w is (INC, OUTC, 3, 3) (backward data), g = w[ci][oc] rotated by 180 degrees.
+// Work-item (ob, ci).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void wino_weights(int INC, int OUTC, int OBN, int flip, __global const float* w, __global float* up) {
+  const int ob = get_global_id(0), ci = get_global_id(1);
+  for (int r = 0; r < RO; ++r) {
+    const int oc = ob * RO + r;
+    float g[9];
+    for (int t = 0; t < 9; ++t)
+      g[t] = oc >= OUTC ? 0.f : flip ? w[((long)ci * OUTC + oc) * 9 + 8 - t] : w[((long)oc * INC + ci) * 9 + t];
+    float tg[4][3];  // G g
+    for (int j = 0; j < 3; ++j) {
+      tg[0][j] = g[j];
+      tg[1][j] = 0.5f * (g[j] + g[3 + j] + g[6 + j]);
+      tg[2][j] = 0.5f * (g[j] - g[3 + j] + g[6 + j]);
+      tg[3][j] = g[6 + j];
+    }
+    for (int i = 0; i < 4; ++i) {  // (G g) G^T
+      const float u[4] = {tg[i][0], 0.5f * (tg[i][0] + tg[i][1] + tg[i][2]), 0.5f * (tg[i][0] - tg[i][1] + tg[i][2]),
+                          tg[i][2]};
+      for (int j = 0; j < 4; ++j) up[(((long)(i * 4 + j) * OBN + ob) * INC + ci) * RO + r] = u[j];
+    }
+  }
+}
+
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void wino_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int OBN, int rowmode, int nvr, int nobg,
+              __global const float* xq, __global const float* up, __global float* scratch, __global float* y) {
+  const int item = get_global_id(0), nitems = get_global_size(0);
+  const int TWp = TW + 1, H = 2 * TH, W = 2 * TW;
+  __global float* vs = scratch + (long)item * (16 * C * TB + 16 * RO * TB);
+  __global float* ms = vs + 16 * C * TB;
+  for (int job = item; job < total; job += nitems) {
+    const int obg = job % nobg, nb = job / nobg;
+    const int n = nb / nblk, fb = nb - n * nblk;
+    const int obs = (OBN * obg) / nobg, obe = (OBN * (obg + 1)) / nobg;
+    int pos[VT], tys[VT], txs[VT];
+#pragma unroll
+    for (int h = 0; h < VT; ++h) {
+      const int g = fb * VT + h;
+      if (rowmode) {
+        tys[h] = g / nvr, txs[h] = (g - tys[h] * nvr) * 16;
+        pos[h] = tys[h] * TWp + txs[h];
+      } else {
+        pos[h] = g * 16, tys[h] = pos[h] / TWp, txs[h] = pos[h] - tys[h] * TWp;
+      }
+    }
+    // 1. input transform
+    __global const float* xn = xq + (long)n * C * 4 * PQ;
+    for (int ci = 0; ci < C; ++ci) {
+      __global const float* xc = xn + (long)ci * 4 * PQ;
+#pragma unroll
+      for (int h = 0; h < VT; ++h) {
+        float16 d[4][4];
+#pragma unroll
+        for (int r = 0; r < 4; ++r)
+#pragma unroll
+          for (int j = 0; j < 4; ++j)
+            d[r][j] = vload16(0, xc + pos[h] + ((r & 1) * 2 + (j & 1)) * PQ + (r >> 1) * TWp + (j >> 1));
+        float16 t[4][4];
+#pragma unroll
+        for (int j = 0; j < 4; ++j) {
+          t[0][j] = d[0][j] - d[2][j];
+          t[1][j] = d[1][j] + d[2][j];
+          t[2][j] = d[2][j] - d[1][j];
+          t[3][j] = d[1][j] - d[3][j];
+        }
+#pragma unroll
+        for (int i = 0; i < 4; ++i) {
+          __global float* o = vs + ((long)(i * 4) * C + ci) * TB + h * 16;
+          vstore16(t[i][0] - t[i][2], 0, o);
+          vstore16(t[i][1] + t[i][2], 0, o + (long)C * TB);
+          vstore16(t[i][2] - t[i][1], 0, o + 2L * C * TB);
+          vstore16(t[i][1] - t[i][3], 0, o + 3L * C * TB);
+        }
+      }
+    }
+    // 2. per out-channel block: 16 GEMMs (RO x C) x (C x TB), then the output transform
+    for (int ob = obs; ob < obe; ++ob) {
+      for (int xi = 0; xi < 16; ++xi) {
+        float16 acc[RO][VT];
+#pragma unroll
+        for (int r = 0; r < RO; ++r)
+#pragma unroll
+          for (int v = 0; v < VT; ++v) acc[r][v] = 0.f;
+        __global const float* vp = vs + (long)xi * C * TB;
+        __global const float* u = up + ((long)xi * OBN + ob) * C * RO;
+        for (int ci = 0; ci < C; ++ci) {
+          float16 vv[VT];
+#pragma unroll
+          for (int v = 0; v < VT; ++v) vv[v] = vload16(v, vp);
+#pragma unroll
+          for (int r = 0; r < RO; ++r) {
+            const float16 b = (float16)(u[r]);
+#pragma unroll
+            for (int v = 0; v < VT; ++v) acc[r][v] = fma(b, vv[v], acc[r][v]);
+          }
+          vp += TB;
+          u += RO;
+        }
+        __global float* mo = ms + (long)xi * RO * TB;
+#pragma unroll
+        for (int r = 0; r < RO; ++r)
+#pragma unroll
+          for (int v = 0; v < VT; ++v) vstore16(acc[r][v], v, mo + r * TB);
+      }
+      // output transform
+      const int ocn = min(RO, OUTC - ob * RO);
+      for (int r = 0; r < ocn; ++r) {
+        __global float* yo = y + ((long)n * OUTC + ob * RO + r) * H * W;
+#pragma unroll
+        for (int h = 0; h < VT; ++h) {
+          float16 m[4][4];
+#pragma unroll
+          for (int i = 0; i < 4; ++i)
+#pragma unroll
+            for (int j = 0; j < 4; ++j) m[i][j] = vload16(h, ms + ((long)(i * 4 + j) * RO + r) * TB);
+          float16 s[2][4];
+#pragma unroll
+          for (int j = 0; j < 4; ++j) {
+            s[0][j] = m[0][j] + m[1][j] + m[2][j];
+            s[1][j] = m[1][j] - m[2][j] - m[3][j];
+          }
+          const float16 q00 = s[0][0] + s[0][1] + s[0][2], q01 = s[0][1] - s[0][2] - s[0][3];
+          const float16 q10 = s[1][0] + s[1][1] + s[1][2], q11 = s[1][1] - s[1][2] - s[1][3];
+          int ty = tys[h], tx = txs[h];
+          if (rowmode && tx + 16 <= TW && ty < TH) {
+            __global float* yp = yo + (2 * ty) * W + 2 * tx;
+            const uint16 lo = (uint16)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+            const uint16 hi = lo + (uint16)8;
+            vstore16(shuffle2(q00, q01, lo), 0, yp);
+            vstore16(shuffle2(q00, q01, hi), 1, yp);
+            vstore16(shuffle2(q10, q11, lo), 0, yp + W);
+            vstore16(shuffle2(q10, q11, hi), 1, yp + W);
+          } else {
+            float q[2][2][16];
+            vstore16(q00, 0, q[0][0]);
+            vstore16(q01, 0, q[0][1]);
+            vstore16(q10, 0, q[1][0]);
+            vstore16(q11, 0, q[1][1]);
+            for (int l = 0; l < 16; ++l) {
+              if (tx < TW && ty < TH) {
+                __global float* yp = yo + (2 * ty) * W + 2 * tx;
+                yp[0] = q[0][0][l];
+                yp[1] = q[0][1][l];
+                yp[W] = q[1][0][l];
+                yp[W + 1] = q[1][1][l];
+              }
+              if (++tx == TWp && !rowmode) tx = 0, ++ty;
+            }
+          }
+        }
+      }
+    }
+  }
+}
