@@ -15,10 +15,10 @@
 // rowmode: vectors along tile rows (nvr per row; whole vectors store as vectors), otherwise they
 // tile the flattened phase plane (small images; garbage lanes at tx == TW are not stored).
 #ifndef RO
-#define RO 12
+#define RO 6
 #endif
 #ifndef VT
-#define VT 2
+#define VT 4
 #endif
 #define TB (16 * VT)  // tiles per job
 
@@ -70,6 +70,7 @@ void wino_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int 
       } else {
         pos[h] = g * 16, tys[h] = pos[h] / TWp, txs[h] = pos[h] - tys[h] * TWp;
       }
+      if (tys[h] >= TH) pos[h] = 0;  // a vector past the last tile (not stored): read in bounds
     }
     // 1. input transform
     __global const float* xn = xq + (long)n * C * 4 * PQ;

@@ -32,8 +32,10 @@ constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in ch
 // in channels and tile columns (W >= 32). Measured against the direct kernel (batch 4, effective
 // GFLOP/s): c128 64^2 311-359 vs 185-273, c128 32^2 334-383 vs 162-185, c64 128^2 234 vs 218;
 // c32 256^2 157-191 vs 222 (too little work per transformed tile), 4x4 images 29 vs 92 (lanes).
-constexpr int kWinoRO = 12;       // out channels per GEMM block
-constexpr int kWinoVT = 2;        // vectors of 16 tiles per job
+// Blocks of 6 out channels x 4 vectors of tiles beat 12 x 2 at batch 18 (alternating runs: c128
+// 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 were in between.
+constexpr int kWinoRO = 6;        // out channels per GEMM block
+constexpr int kWinoVT = 4;        // vectors of 16 tiles per job
 constexpr int kWinoMinC = 64;
 constexpr int kWinoMinTW = 16;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
