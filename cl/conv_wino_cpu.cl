@@ -76,6 +76,19 @@ void wino_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int 
     __global const float* xn = xq + (long)n * C * 4 * PQ;
     for (int ci = 0; ci < C; ++ci) {
       __global const float* xc = xn + (long)ci * 4 * PQ;
+      // the next channel's lines: each (phase, row) stream is only TB + 1 floats long before the
+      // next channel's plane, too short for the hardware prefetcher (c64 128^2 batch 18: 254-316
+      // -> 269-346 GFLOP/s; prefetching the next job's lines during the GEMMs was slower)
+      if (ci + 1 < C) {
+        __global const float* xf = xc + 4 * PQ;
+#pragma unroll
+        for (int h = 0; h < VT; ++h)
+#pragma unroll
+          for (int q = 0; q < 8; ++q) {
+            __builtin_prefetch(xf + pos[h] + (q >> 1) * PQ + (q & 1) * TWp, 0, 3);
+            __builtin_prefetch(xf + pos[h] + (q >> 1) * PQ + (q & 1) * TWp + 16, 0, 3);
+          }
+      }
 #pragma unroll
       for (int h = 0; h < VT; ++h) {
         float16 d[4][4];

@@ -373,7 +373,8 @@ std::vector<ConvCase> conv_cases() {
       {2, 64, 24, 4, 80},     // ... with a partial last vector per row
       {1, 64, 100, 2, 32},    // out-channel blocks split over work-items
       {2, 20, 64, 4, 64},     // backward data only (64 in channels there)
-      {1, 64, 20, 6, 66, 0},  // pad 0: backward data reads gy bordered by 2
+      {1, 64, 20, 6, 66, 0},  // pad 0 forward
+      {1, 20, 64, 6, 66, 0},  // pad 0 backward data: gy bordered by 2 (phase_split with pad 2)
       {1, 70, 66, 3, 34, 0},  // odd output height: stays on the direct kernels
   };
 }
