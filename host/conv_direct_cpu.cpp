@@ -38,6 +38,9 @@ constexpr int kWinoRO = 6;        // out channels per GEMM block
 constexpr int kWinoVT = 4;        // vectors of 16 tiles per job
 constexpr int kWinoMinC = 64;
 constexpr int kWinoMinTW = 16;
+// ... and over this many output pixels (N x H x W): below it the weight transform and the few
+// jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254, c256 32^2 187 vs 268)
+constexpr long kWinoMinPixels = 4096;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
 const std::string& options() {
@@ -55,15 +58,15 @@ const std::string& options_wino() {
   static const std::string o = "-DRO=" + std::to_string(kWinoRO) + " -DVT=" + std::to_string(kWinoVT);
   return o;
 }
-// SEMM_WINOGRAD=0 keeps every stride-1 convolution on the direct kernel (also settable at run time).
-std::atomic<int>& winograd_flag() {
-  static std::atomic<int> on{[] {
+// 0: direct kernel only (SEMM_WINOGRAD=0), 1: Winograd where it is faster (default), 2: wherever
+// it applies (even output sizes; tests).
+std::atomic<int>& winograd_mode() {
+  static std::atomic<int> mode{[] {
     const char* e = std::getenv("SEMM_WINOGRAD");
     return e && std::string(e) == "0" ? 0 : 1;
   }()};
-  return on;
+  return mode;
 }
-bool winograd_enabled() { return winograd_flag().load() != 0; }
 
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 // 3x3 with the given stride and zero padding 1 or 0 (e.g. after an explicit reflection pad or blur).
@@ -151,7 +154,9 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
 // F(2x2, 3x3); false (nothing queued) where the direct kernel is the faster one.
 bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH, int SW, int spad, cl_mem w, int flip,
                       cl_mem out) {
-  if (!winograd_enabled() || H % 2 || W % 2 || INC < kWinoMinC || W / 2 < kWinoMinTW || spad > 2) return false;
+  const int mode = winograd_mode().load();
+  if (mode == 0 || H % 2 || W % 2 || spad > 2) return false;
+  if (mode == 1 && (INC < kWinoMinC || W / 2 < kWinoMinTW || long(N) * H * W < kWinoMinPixels)) return false;
   auto& rt = Runtime::get();
   const int TH = H / 2, TW = W / 2, TWp = TW + 1;
   BufferPtr xq = phase_split(N * INC, SH, SW, spad, TH, TW, src);
@@ -225,7 +230,7 @@ BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int
 BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src) {
   return phase_split(planes, H, W, pad, OH, OW, src);
 }
-bool set_conv_winograd(bool on) { return winograd_flag().exchange(on ? 1 : 0) != 0; }
+int set_conv_winograd(int mode) { return winograd_mode().exchange(mode); }
 }  // namespace detail
 
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {

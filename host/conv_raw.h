@@ -35,9 +35,10 @@ namespace detail {
 BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src);
 // the four phases of each H x W plane for an OH x OW stride-2 3x3 output (zero pad 0 or 1)
 BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src);
-// Winograd F(2x2, 3x3) for the stride-1 3x3 forward / backward data where it is faster than the
-// direct kernel (default on; SEMM_WINOGRAD=0 turns it off); returns the previous setting
-bool set_conv_winograd(bool on);
+// Winograd F(2x2, 3x3) for the stride-1 3x3 forward / backward data: 0 never (as SEMM_WINOGRAD=0),
+// 1 where it is faster than the direct kernel (the default), 2 wherever it applies (even output
+// sizes); returns the previous mode
+int set_conv_winograd(int mode);
 // gx (images n0 .. n0 + g - 1) = the adjoint of im2col applied to col (g x C*kh*kw x OH*OW)
 void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx);
 }  // namespace detail

@@ -366,13 +366,14 @@ std::vector<ConvCase> conv_cases() {
       {1, 10, 10, 257, 130, 0, 2},                        // backward weight in several pixel chunks; packed weights
       {2, 3, 13, 129, 65, 1, 2},                          // packed weights, pad 1
       {2, 180, 180, 9, 9, 0, 2},                          // weights over the L2 budget
-      // Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl): >= 64 in channels, W >= 32, even sizes
+      // Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) by default: >= 64 in channels, W >= 32, even
+      // sizes, >= 4096 output pixels (mode 2 below takes every even-sized case)
       {1, 64, 31, 2, 32},     // one tile row, out channels not a multiple of the block
       {2, 65, 17, 6, 34},     // tile vectors across tile rows (flattened)
-      {1, 64, 40, 4, 64},     // vectors along tile rows
+      {2, 64, 17, 32, 64},    // vectors along tile rows (Winograd by default)
       {2, 64, 24, 4, 80},     // ... with a partial last vector per row
       {1, 64, 100, 2, 32},    // out-channel blocks split over work-items
-      {2, 20, 64, 4, 64},     // backward data only (64 in channels there)
+      {1, 20, 64, 64, 64},    // backward data only (64 in channels there; Winograd by default)
       {1, 64, 20, 6, 66, 0},  // pad 0 forward
       {1, 20, 64, 6, 66, 0},  // pad 0 backward data: gy bordered by 2 (phase_split with pad 2)
       {1, 70, 66, 3, 34, 0},  // odd output height: stays on the direct kernels
@@ -383,12 +384,18 @@ std::vector<ConvCase> conv_cases() {
 
 TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   std::mt19937 g(77);
-  for (const ConvCase& c : conv_cases())
-    for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
-      INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
-                 << " stride=" << c.stride << " pass=" << int(p));
-      CHECK(run_conv_case(c, p, g) == 0);
-    }
+  // Winograd (stride 1, even sizes) where it is faster (the default), everywhere it applies, never
+  for (int wino : {1, 2, 0}) {
+    const int was = detail::set_conv_winograd(wino);
+    for (const ConvCase& c : conv_cases())
+      for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
+        if (wino != 1 && (c.stride != 1 || p == Pass::BwdWeight)) continue;  // not affected
+        INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
+                   << " stride=" << c.stride << " pass=" << int(p) << " winograd mode " << wino);
+        CHECK(run_conv_case(c, p, g) == 0);
+      }
+    detail::set_conv_winograd(was);
+  }
 }
 
 TEST_CASE("direct convolutions decline what they do not handle") {
