@@ -194,3 +194,100 @@ void wino_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int 
     }
   }
 }
+
+// ---- weight gradient: gw[o][c] = G^T M[o][c] G with M_xi[o][c] = sum over tiles t of
+// GY_xi[o][t] V_xi[c][t], GY = A gy_t A^T (the adjoint of the output transform) and V = B^T d B,
+// the 16 sums being one batched GEMM (host/conv_direct_cpu.cpp). Tiles t = (n - n0, ty, tx) of a
+// chunk of images, dense (the host takes this path only when TW is a multiple of 16).
+
+// V[xi][c][t] for the images n0 .. n0 + gridsize(1) - 1 from the phase split xq. Work-item (c, n).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void wino_input_tiles(int C, int TH, int TW, int PQ, int n0, long T, __global const float* xq, __global float* V) {
+  const int c = get_global_id(0), nl = get_global_id(1);
+  const int TWp = TW + 1;
+  __global const float* xc = xq + ((long)(n0 + nl) * C + c) * 4 * PQ;
+  __global float* vo = V + (long)c * T + (long)nl * TH * TW;
+  for (int ty = 0; ty < TH; ++ty)
+    for (int tx = 0; tx < TW; tx += 16) {
+      const int pos = ty * TWp + tx;
+      float16 d[4][4];
+#pragma unroll
+      for (int r = 0; r < 4; ++r)
+#pragma unroll
+        for (int j = 0; j < 4; ++j) d[r][j] = vload16(0, xc + pos + ((r & 1) * 2 + (j & 1)) * PQ + (r >> 1) * TWp + (j >> 1));
+      float16 t[4][4];
+#pragma unroll
+      for (int j = 0; j < 4; ++j) {
+        t[0][j] = d[0][j] - d[2][j];
+        t[1][j] = d[1][j] + d[2][j];
+        t[2][j] = d[2][j] - d[1][j];
+        t[3][j] = d[1][j] - d[3][j];
+      }
+      __global float* o = vo + ty * TW + tx;
+      const long XS = (long)C * T;  // xi stride
+#pragma unroll
+      for (int i = 0; i < 4; ++i) {
+        vstore16(t[i][0] - t[i][2], 0, o + (i * 4 + 0) * XS);
+        vstore16(t[i][1] + t[i][2], 0, o + (i * 4 + 1) * XS);
+        vstore16(t[i][2] - t[i][1], 0, o + (i * 4 + 2) * XS);
+        vstore16(t[i][1] - t[i][3], 0, o + (i * 4 + 3) * XS);
+      }
+    }
+}
+
+// GY[xi][o][t] = (A g A^T)[xi], g the 2x2 tile of gy (N, O, 2TH, 2TW) at (2ty, 2tx), for the
+// images n0 .. Work-item (o, n).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void wino_grad_tiles(int O, int TH, int TW, int n0, long T, __global const float* gy, __global float* GY) {
+  const int o = get_global_id(0), nl = get_global_id(1);
+  const int W = 2 * TW;
+  __global const float* gp = gy + ((long)(n0 + nl) * O + o) * 4 * TH * TW;
+  __global float* go = GY + (long)o * T + (long)nl * TH * TW;
+  const long XS = (long)O * T;
+  for (int ty = 0; ty < TH; ++ty)
+    for (int tx = 0; tx < TW; tx += 16) {
+      float16 g[2][2];
+#pragma unroll
+      for (int a = 0; a < 2; ++a) {
+        const float16 lo = vload16(0, gp + (2 * ty + a) * W + 2 * tx), hi = vload16(1, gp + (2 * ty + a) * W + 2 * tx);
+        g[a][0] = (float16)(lo.even, hi.even);
+        g[a][1] = (float16)(lo.odd, hi.odd);
+      }
+      float16 u[4][2];  // A g: rows (1 0), (1 1), (1 -1), (0 -1)
+#pragma unroll
+      for (int b = 0; b < 2; ++b) {
+        u[0][b] = g[0][b];
+        u[1][b] = g[0][b] + g[1][b];
+        u[2][b] = g[0][b] - g[1][b];
+        u[3][b] = -g[1][b];
+      }
+      __global float* q = go + ty * TW + tx;
+#pragma unroll
+      for (int i = 0; i < 4; ++i) {  // (A g) A^T
+        vstore16(u[i][0], 0, q + (i * 4 + 0) * XS);
+        vstore16(u[i][0] + u[i][1], 0, q + (i * 4 + 1) * XS);
+        vstore16(u[i][0] - u[i][1], 0, q + (i * 4 + 2) * XS);
+        vstore16(-u[i][1], 0, q + (i * 4 + 3) * XS);
+      }
+    }
+}
+
+// gw[o][c][3x3] = G^T M[.][o][c] G (M: 16 x O x C). Work-item (c, o).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void wino_weight_grad_out(int O, int C, __global const float* M, __global float* gw) {
+  const int c = get_global_id(0), o = get_global_id(1);
+  float m[4][4];
+  for (int xi = 0; xi < 16; ++xi) m[xi / 4][xi % 4] = M[((long)xi * O + o) * C + c];
+  float t[3][4];  // G^T m: rows (1 .5 .5 0), (0 .5 -.5 0), (0 .5 .5 1)
+  for (int j = 0; j < 4; ++j) {
+    t[0][j] = m[0][j] + 0.5f * (m[1][j] + m[2][j]);
+    t[1][j] = 0.5f * (m[1][j] - m[2][j]);
+    t[2][j] = 0.5f * (m[1][j] + m[2][j]) + m[3][j];
+  }
+  __global float* out = gw + ((long)o * C + c) * 9;
+  for (int i = 0; i < 3; ++i) {  // (G^T m) G
+    out[i * 3 + 0] = t[i][0] + 0.5f * (t[i][1] + t[i][2]);
+    out[i * 3 + 1] = 0.5f * (t[i][1] - t[i][2]);
+    out[i * 3 + 2] = 0.5f * (t[i][1] + t[i][2]) + t[i][3];
+  }
+}

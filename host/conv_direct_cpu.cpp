@@ -41,6 +41,14 @@ constexpr int kWinoMinTW = 16;
 // ... and over this many output pixels (N x H x W): below it the weight transform and the few
 // jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254, c256 32^2 187 vs 268)
 constexpr long kWinoMinPixels = 4096;
+// Weight gradient by Winograd: transformed input and output gradient of this many bytes per
+// chunk of images (the 16 GEMMs accumulate over chunks).
+constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
+// ... from this many in and out channels: the 16 GEMMs (K = tiles, both operands K-contiguous, so
+// both are transposed when packed) and the 4x larger transformed operands cost more than they
+// save below it (batch 4, GFLOP/s, same run: c64 128^2 84-93 vs direct 158-163; c128 64^2 180
+// vs 138, c128 32^2 169 vs 121, c256 32^2 179 vs 121)
+constexpr int kWinoGradMinC = 128;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
 const std::string& options() {
@@ -188,6 +196,45 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   return true;
 }
 
+// gw (O, C, 3, 3) = the weight gradient of a stride-1 3x3 convolution (x: N x C x d.H x d.W, pad
+// 0 or 1; gy: N x O x OH x OW) by Winograd: V = B^T d B of the input tiles and GY = A gy A^T of the
+// output-gradient tiles, written per chunk of images, M_xi = GY_xi V_xi^T (one batched GEMM
+// over the 16 xi, accumulated over chunks), gw = G^T M G. Only for OW a multiple of 32 (whole
+// 16-tile vectors along tile rows); false (nothing queued) where the direct kernel is faster.
+bool conv3x3_winograd_weight_grad(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
+  const int mode = winograd_mode().load();
+  const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW;
+  if (mode == 0 || H % 2 || W % 32) return false;
+  if (mode == 1 && (std::min(C, O) < kWinoGradMinC || long(N) * H * W < kWinoMinPixels)) return false;
+  auto& rt = Runtime::get();
+  const int TH = H / 2, TW = W / 2;
+  BufferPtr xq = phase_split(N * C, d.H, d.W, d.pad, TH, TW, x);
+  const int PQ = phase_plane(TH, TW);
+  const long tpi = long(TH) * TW;  // tiles per image
+  const size_t per_image = size_t(16) * (C + O) * tpi * sizeof(float);
+  const size_t nchunks = cdiv(size_t(N), std::max<size_t>(1, std::min<size_t>(N, kWinoGradChunkBytes / per_image)));
+  const int ncs = int(cdiv(size_t(N), nchunks));  // images per chunk
+  BufferPtr V = rt.alloc(size_t(16) * C * ncs * tpi * sizeof(float));
+  BufferPtr GY = rt.alloc(size_t(16) * O * ncs * tpi * sizeof(float));
+  BufferPtr M = rt.alloc(size_t(16) * O * C * sizeof(float));
+  const std::string& opts = options_wino();
+  for (int n0 = 0; n0 < N; n0 += ncs) {
+    const int nn = std::min(ncs, N - n0);
+    const long T = nn * tpi;
+    launch(rt.kernel("conv_wino_cpu", "wino_input_tiles", opts), {size_t(C), size_t(nn)}, {1, 1}, C, TH, TW, PQ, n0,
+           T, xq->mem(), V->mem());
+    launch(rt.kernel("conv_wino_cpu", "wino_grad_tiles", opts), {size_t(O), size_t(nn)}, {1, 1}, O, TH, TW, n0, T, gy,
+           GY->mem());
+    GemmDesc g;
+    g.tb = true, g.M = O, g.N = C, g.K = int(T), g.lda = int(T), g.ldb = int(T), g.ldc = C;
+    g.batch = 16, g.strideA = long(O) * T, g.strideB = long(C) * T, g.strideC = long(O) * C;
+    g.beta = n0 == 0 ? 0.f : 1.f;
+    gemm_cpu(g, GY->mem(), V->mem(), M->mem());
+  }
+  launch(rt.kernel("conv_wino_cpu", "wino_weight_grad_out", opts), {size_t(C), size_t(O)}, {1, 1}, O, C, M->mem(), gw);
+  return true;
+}
+
 // gw = sum over images and output pixels of gy x the 3x3 taps of xp (bordered or phase-split,
 // plane stride XS, row stride OW + wpad; build opts), for an OH x OW output.
 void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const std::string& opts, cl_mem gy, cl_mem gw) {
@@ -267,6 +314,7 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
     return true;
   }
   if (!is_direct_3x3(d)) return false;
+  if (conv3x3_winograd_weight_grad(d, x, gy, gw)) return true;
   auto& rt = Runtime::get();
   if (d.OH * d.OW <= kSmallPlane && d.pad == 1) {  // (im2col_t builds "same" columns only)
     // Small planes: too few pixels per image for the pixel-vectorised kernel, so run one GEMM
