@@ -45,10 +45,10 @@ constexpr long kWinoMinPixels = 4096;
 // chunk of images (the 16 GEMMs accumulate over chunks).
 constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
 // ... from this many in and out channels: the 16 GEMMs (K = tiles, both operands K-contiguous, so
-// both are transposed when packed) and the 4x larger transformed operands cost more than they
-// save below it (batch 4, GFLOP/s, same run: c64 128^2 84-93 vs direct 158-163; c128 64^2 180
-// vs 138, c128 32^2 169 vs 121, c256 32^2 179 vs 121)
-constexpr int kWinoGradMinC = 128;
+// both are transposed when packed) and the 4x larger transformed operands cost about what they
+// save below it (batch 4, GFLOP/s, direct kernel in the same run: c64 128^2 84-93 vs 158-163,
+// c128 64^2 127-180 vs 138-168, c128 32^2 128-211 vs 121-144; c256 32^2 179-263 vs 118-128)
+constexpr int kWinoGradMinC = 256;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
 const std::string& options() {

@@ -374,7 +374,7 @@ std::vector<ConvCase> conv_cases() {
       {2, 64, 24, 4, 80},     // ... with a partial last vector per row
       {1, 64, 100, 2, 32},    // out-channel blocks split over work-items
       {1, 20, 64, 64, 64},    // backward data only (64 in channels there; Winograd by default)
-      {1, 128, 128, 2, 2048},  // all three passes by Winograd by default
+      {1, 64, 64, 2, 2048},   // forward and backward data by Winograd by default
       {1, 64, 20, 6, 66, 0},  // pad 0 forward
       {1, 20, 64, 6, 66, 0},  // pad 0 backward data: gy bordered by 2 (phase_split with pad 2)
       {1, 70, 66, 3, 34, 0},  // odd output height: stays on the direct kernels
