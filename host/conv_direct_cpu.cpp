@@ -1,5 +1,6 @@
 // CPU-shaped direct 3x3 convolutions, stride 1 (zero pad 1 or 0) and stride 2 for the forward and
-// weight gradient (kernels: cl/conv_direct_cpu.cl; builds -DRO -DVN and -DS2, work-group size 1).
+// weight gradient (kernels: cl/conv_direct_cpu.cl; builds -DRO -DVN and -DS2, work-group size 1),
+// and Winograd F(2x2, 3x3) for the larger stride-1 layers (cl/conv_wino_cpu.cl).
 // Every other case returns false and the caller falls back to im2col + GEMM. Nothing here waits:
 // scratch buffers stay referenced until their kernels are enqueued (the queue is in order).
 #include <algorithm>
