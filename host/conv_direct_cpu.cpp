@@ -68,11 +68,11 @@ const std::string& options_wino() {
   return o;
 }
 // 0: direct kernel only (SEMM_WINOGRAD=0), 1: Winograd where it is faster (default), 2: wherever
-// it applies (even output sizes; tests).
+// it applies (even output sizes; SEMM_WINOGRAD=all, for tests).
 std::atomic<int>& winograd_mode() {
   static std::atomic<int> mode{[] {
-    const char* e = std::getenv("SEMM_WINOGRAD");
-    return e && std::string(e) == "0" ? 0 : 1;
+    const std::string e = std::getenv("SEMM_WINOGRAD") ? std::getenv("SEMM_WINOGRAD") : "";
+    return e == "0" ? 0 : e == "all" ? 2 : 1;
   }()};
   return mode;
 }

@@ -18,6 +18,14 @@ foreach(src ${SEMM_TEST_SOURCES})
     ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/${name};SEMM_SHARED=${SEMM_SHARED_DIR}"
     TIMEOUT 1500)
 endforeach()
+# The parity tests (units, one training step with lazy R1) once more with every even-sized
+# stride-1 3x3 convolution on the Winograd kernels, not only the large ones.
+foreach(name test_golden_units test_train_step)
+  add_test(NAME ${name}_winograd COMMAND ${name})
+  set_tests_properties(${name}_winograd PROPERTIES
+    ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/${name}_winograd;SEMM_SHARED=${SEMM_SHARED_DIR};SEMM_WINOGRAD=all"
+    TIMEOUT 1500)
+endforeach()
 
 # The installed package works for a program outside the tree.
 add_test(NAME consumer_package COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DSRC=${PROJECT_SOURCE_DIR}
