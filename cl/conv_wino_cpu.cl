@@ -22,6 +22,29 @@
 #endif
 #define TB (16 * VT)  // tiles per job
 
+// V = B^T d B for 16 adjacent tiles (one vector per xi = 4i + j) of one channel's phase planes
+// at p (plane stride PQ, row stride TWp); STORE(xi, vector) writes it. (A macro: PoCL keeps arrays
+// passed to a function in memory.)
+#define WINO_INPUT_TRANSFORM(p, PQ, TWp, STORE)                                                  \
+  {                                                                                              \
+    float16 d_[4][4], t_[4][4];                                                                  \
+    _Pragma("unroll") for (int r = 0; r < 4; ++r)                                                \
+    _Pragma("unroll") for (int j = 0; j < 4; ++j)                                                \
+      d_[r][j] = vload16(0, (p) + ((r & 1) * 2 + (j & 1)) * (PQ) + (r >> 1) * (TWp) + (j >> 1)); \
+    _Pragma("unroll") for (int j = 0; j < 4; ++j) {                                              \
+      t_[0][j] = d_[0][j] - d_[2][j];                                                            \
+      t_[1][j] = d_[1][j] + d_[2][j];                                                            \
+      t_[2][j] = d_[2][j] - d_[1][j];                                                            \
+      t_[3][j] = d_[1][j] - d_[3][j];                                                            \
+    }                                                                                            \
+    _Pragma("unroll") for (int i = 0; i < 4; ++i) {                                              \
+      STORE(i * 4 + 0, t_[i][0] - t_[i][2]);                                                     \
+      STORE(i * 4 + 1, t_[i][1] + t_[i][2]);                                                     \
+      STORE(i * 4 + 2, t_[i][2] - t_[i][1]);                                                     \
+      STORE(i * 4 + 3, t_[i][1] - t_[i][3]);                                                     \
+    }                                                                                            \
+  }
+
 // U[xi][ob][ci][r] = (G g G^T)[xi] for out channel oc = ob*RO + r (0 past OUTC), g the 3x3 kernel:
 //   flip == 0: w is (OUTC, INC, 3, 3), g = w[oc][ci]
 //   flip == 1: w is (INC, OUTC, 3, 3) (backward data), g = w[ci][oc] rotated by 180 degrees.
@@ -91,28 +114,9 @@ void wino_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int 
       }
 #pragma unroll
       for (int h = 0; h < VT; ++h) {
-        float16 d[4][4];
-#pragma unroll
-        for (int r = 0; r < 4; ++r)
-#pragma unroll
-          for (int j = 0; j < 4; ++j)
-            d[r][j] = vload16(0, xc + pos[h] + ((r & 1) * 2 + (j & 1)) * PQ + (r >> 1) * TWp + (j >> 1));
-        float16 t[4][4];
-#pragma unroll
-        for (int j = 0; j < 4; ++j) {
-          t[0][j] = d[0][j] - d[2][j];
-          t[1][j] = d[1][j] + d[2][j];
-          t[2][j] = d[2][j] - d[1][j];
-          t[3][j] = d[1][j] - d[3][j];
-        }
-#pragma unroll
-        for (int i = 0; i < 4; ++i) {
-          __global float* o = vs + ((long)(i * 4) * C + ci) * TB + h * 16;
-          vstore16(t[i][0] - t[i][2], 0, o);
-          vstore16(t[i][1] + t[i][2], 0, o + (long)C * TB);
-          vstore16(t[i][2] - t[i][1], 0, o + 2L * C * TB);
-          vstore16(t[i][1] - t[i][3], 0, o + 3L * C * TB);
-        }
+#define STORE_V(xi, v) vstore16((v), 0, vs + ((long)(xi) * C + ci) * TB + h * 16)
+        WINO_INPUT_TRANSFORM(xc + pos[h], PQ, TWp, STORE_V)
+#undef STORE_V
       }
     }
     // 2. per out-channel block: 16 GEMMs (RO x C) x (C x TB), then the output transform
@@ -210,28 +214,11 @@ void wino_input_tiles(int C, int TH, int TW, int PQ, int n0, long T, __global co
   for (int ty = 0; ty < TH; ++ty)
     for (int tx = 0; tx < TW; tx += 16) {
       const int pos = ty * TWp + tx;
-      float16 d[4][4];
-#pragma unroll
-      for (int r = 0; r < 4; ++r)
-#pragma unroll
-        for (int j = 0; j < 4; ++j) d[r][j] = vload16(0, xc + pos + ((r & 1) * 2 + (j & 1)) * PQ + (r >> 1) * TWp + (j >> 1));
-      float16 t[4][4];
-#pragma unroll
-      for (int j = 0; j < 4; ++j) {
-        t[0][j] = d[0][j] - d[2][j];
-        t[1][j] = d[1][j] + d[2][j];
-        t[2][j] = d[2][j] - d[1][j];
-        t[3][j] = d[1][j] - d[3][j];
-      }
       __global float* o = vo + ty * TW + tx;
       const long XS = (long)C * T;  // xi stride
-#pragma unroll
-      for (int i = 0; i < 4; ++i) {
-        vstore16(t[i][0] - t[i][2], 0, o + (i * 4 + 0) * XS);
-        vstore16(t[i][1] + t[i][2], 0, o + (i * 4 + 1) * XS);
-        vstore16(t[i][2] - t[i][1], 0, o + (i * 4 + 2) * XS);
-        vstore16(t[i][1] - t[i][3], 0, o + (i * 4 + 3) * XS);
-      }
+#define STORE_V(xi, v) vstore16((v), 0, o + (xi) * XS)
+      WINO_INPUT_TRANSFORM(xc + pos, PQ, TWp, STORE_V)
+#undef STORE_V
     }
 }
 
