@@ -342,12 +342,9 @@ void bench_conv(ConvPass pass, int Nb, int C, int H, int W, int st = 1, int O = 
   if (pass == ConvPass::BwdData) fn = [&] { conv2d_backward_data_raw(d, y->mem(), w->mem(), x->mem()); };
   if (pass == ConvPass::BwdWeight) fn = [&] { conv2d_backward_weight_raw(d, x->mem(), y->mem(), w->mem()); };
   double t = time_best(fn, dev_sync);
-  // Where the default path is Winograd (stride 1, >= 64 channels (256 for the weight gradient),
-  // W >= 32, >= 4096 output pixels; see host/conv_direct_cpu.cpp), the direct kernel too, as
+  // Where the default path is Winograd (host/conv_direct_cpu.cpp), the direct kernel too, as
   // <name>_direct.
-  const int cin = pass == ConvPass::BwdData ? O : C;
-  const bool wino = pass == ConvPass::BwdWeight ? std::min(C, O) >= 256 && W % 32 == 0 : cin >= 64 && W >= 32 && W % 2 == 0;
-  if (st == 1 && wino && H % 2 == 0 && long(Nb) * H * W >= 4096) {
+  if (detail::conv_winograd_applies(d, pass == ConvPass::Fwd ? 0 : pass == ConvPass::BwdData ? 1 : 2)) {
     const int was = detail::set_conv_winograd(0);
     const double td = time_best(fn, dev_sync);
     detail::set_conv_winograd(was);

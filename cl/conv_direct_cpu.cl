@@ -350,6 +350,13 @@ void gather_channels(int O, int P, int N, __global const float* src, __global fl
 // dst_ab[i][j] = src[2i+a-pad][2j+b-pad] (0 outside) for i < PH, j < Wq; the rest of each phase
 // is zero. One work-item per (plane, row phase a): both column phases from one read of each row
 // (32 floats split into their even and odd lanes).
+// One column pair j of phase rows r0 / r1 from source row s, every bound checked.
+#define PHASE_PAIR(j)                          \
+  {                                            \
+    const int x0 = 2 * (j) - pad, x1 = x0 + 1; \
+    r0[j] = x0 >= 0 && x0 < W ? s[x0] : 0.f;   \
+    r1[j] = x1 >= 0 && x1 < W ? s[x1] : 0.f;   \
+  }
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void phase_split(int H, int W, int pad, int PH, int Wq, int PQ, __global const float* src, __global float* dst) {
   const long plane = get_global_id(0);
@@ -367,22 +374,14 @@ void phase_split(int H, int W, int pad, int PH, int Wq, int PQ, __global const f
     }
     __global const float* s = src + (long)sy * W;
     int j = 0;
-    for (; j < (pad + 1) / 2; ++j) {  // columns left of the image (pad 1: column -1; pad 2: -2, -1)
-      const int x0 = 2 * j - pad, x1 = x0 + 1;
-      r0[j] = x0 >= 0 && x0 < W ? s[x0] : 0.f;
-      r1[j] = x1 >= 0 && x1 < W ? s[x1] : 0.f;
-    }
+    for (; j < (pad + 1) / 2; ++j) PHASE_PAIR(j)  // columns left of the image (pad 1: -1; pad 2: -2, -1)
     // whole blocks: 16 outputs per phase from src[2j - pad .. 2j - pad + 31]
     for (; j + 16 <= Wq && 2 * j - pad + 32 <= W; j += 16) {
       const float16 u = vload16(0, s + 2 * j - pad), v = vload16(0, s + 2 * j - pad + 16);
       vstore16((float16)(u.even, v.even), 0, r0 + j);
       vstore16((float16)(u.odd, v.odd), 0, r1 + j);
     }
-    for (; j < Wq; ++j) {
-      const int x0 = 2 * j - pad, x1 = x0 + 1;
-      r0[j] = x0 >= 0 && x0 < W ? s[x0] : 0.f;
-      r1[j] = x1 >= 0 && x1 < W ? s[x1] : 0.f;
-    }
+    for (; j < Wq; ++j) PHASE_PAIR(j)
   }
   for (int i = PH * Wq; i < PQ; ++i) d0[i] = 0.f, d1[i] = 0.f;
 }

@@ -77,6 +77,19 @@ std::atomic<int>& winograd_mode() {
   return mode;
 }
 
+// Whether Winograd takes an N x INC -> H x W stride-1 forward / backward data (input bordered by
+// spad), or the weight gradient of an N x C -> O, H x W layer (whole 16-tile vectors along rows).
+bool wino_conv_applies(int N, int INC, int H, int W, int spad) {
+  const int mode = winograd_mode().load();
+  if (mode == 0 || H % 2 || W % 2 || spad > 2) return false;
+  return mode == 2 || (INC >= kWinoMinC && W / 2 >= kWinoMinTW && long(N) * H * W >= kWinoMinPixels);
+}
+bool wino_grad_applies(int N, int C, int O, int H, int W) {
+  const int mode = winograd_mode().load();
+  if (mode == 0 || H % 2 || W % 32) return false;
+  return mode == 2 || (std::min(C, O) >= kWinoGradMinC && long(N) * H * W >= kWinoMinPixels);
+}
+
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 // 3x3 with the given stride and zero padding 1 or 0 (e.g. after an explicit reflection pad or blur).
 bool is_direct_3x3(const ConvDesc& d, int stride = 1) {
@@ -163,9 +176,7 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
 // F(2x2, 3x3); false (nothing queued) where the direct kernel is the faster one.
 bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH, int SW, int spad, cl_mem w, int flip,
                       cl_mem out) {
-  const int mode = winograd_mode().load();
-  if (mode == 0 || H % 2 || W % 2 || spad > 2) return false;
-  if (mode == 1 && (INC < kWinoMinC || W / 2 < kWinoMinTW || long(N) * H * W < kWinoMinPixels)) return false;
+  if (!wino_conv_applies(N, INC, H, W, spad)) return false;
   auto& rt = Runtime::get();
   const int TH = H / 2, TW = W / 2, TWp = TW + 1;
   BufferPtr xq = phase_split(N * INC, SH, SW, spad, TH, TW, src);
@@ -203,10 +214,8 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
 // over the 16 xi, accumulated over chunks), gw = G^T M G. Only for OW a multiple of 32 (whole
 // 16-tile vectors along tile rows); false (nothing queued) where the direct kernel is faster.
 bool conv3x3_winograd_weight_grad(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
-  const int mode = winograd_mode().load();
   const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW;
-  if (mode == 0 || H % 2 || W % 32) return false;
-  if (mode == 1 && (std::min(C, O) < kWinoGradMinC || long(N) * H * W < kWinoMinPixels)) return false;
+  if (!wino_grad_applies(N, C, O, H, W)) return false;
   auto& rt = Runtime::get();
   const int TH = H / 2, TW = W / 2;
   BufferPtr xq = phase_split(N * C, d.H, d.W, d.pad, TH, TW, x);
@@ -279,6 +288,12 @@ BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW,
   return phase_split(planes, H, W, pad, OH, OW, src);
 }
 int set_conv_winograd(int mode) { return winograd_mode().exchange(mode); }
+bool conv_winograd_applies(const ConvDesc& d, int pass) {
+  if (!is_direct_3x3(d)) return false;
+  if (pass == 0) return wino_conv_applies(d.N, d.C, d.OH, d.OW, d.pad);
+  if (pass == 1) return wino_conv_applies(d.N, d.O, d.H, d.W, 2 - d.pad);
+  return wino_grad_applies(d.N, d.C, d.O, d.OH, d.OW);
+}
 }  // namespace detail
 
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {

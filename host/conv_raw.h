@@ -35,10 +35,13 @@ namespace detail {
 BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src);
 // the four phases of each H x W plane for an OH x OW stride-2 3x3 output (zero pad 0 or 1)
 BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src);
-// Winograd F(2x2, 3x3) for the stride-1 3x3 forward / backward data: 0 never (as SEMM_WINOGRAD=0),
+// Winograd F(2x2, 3x3) for the stride-1 3x3 passes: 0 never (as SEMM_WINOGRAD=0),
 // 1 where it is faster than the direct kernel (the default), 2 wherever it applies (even output
 // sizes); returns the previous mode
 int set_conv_winograd(int mode);
+// whether the current mode runs pass 0 (forward), 1 (backward data) or 2 (weight gradient) of d
+// on the Winograd kernels
+bool conv_winograd_applies(const ConvDesc& d, int pass);
 // gx (images n0 .. n0 + g - 1) = the adjoint of im2col applied to col (g x C*kh*kw x OH*OW)
 void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx);
 }  // namespace detail

@@ -19,7 +19,7 @@ struct OpCase {
   std::vector<Shape> inputs;
   std::function<Tensor(const std::vector<Tensor>&)> dev;
   std::function<ref::T(const std::vector<ref::T>&)> ref;
-  std::vector<Gen> gen{};           // per input (default Normal)
+  std::vector<Gen> gen{};             // per input (default Normal)
   std::vector<int> no_grad_inputs{};  // inputs not differentiated (e.g. constants)
   bool second_order = false;
   int so_x = 0, so_w = -1;          // penalty sum((dL/dx_{so_x})^2) differentiated w.r.t. input so_w (-1: so_x)
