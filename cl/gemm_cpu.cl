@@ -155,7 +155,7 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
       for (int pi = 0; pi < pn; ++pi) {
         __global float* bpw = dst + pi * panelB;
         const int n0 = c0 + pi * NB;
-        if (n0 + NB <= N) {  // tb
+        if (n0 + NB <= N && tb) {
           for (int k = 0; k < K; ++k) {
             float t[NB];
 #pragma unroll
@@ -163,6 +163,10 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
 #pragma unroll
             for (int v = 0; v < VN; ++v) vstore16(vload16(v, t), v, bpw + (long)k * NB);
           }
+        } else if (n0 + NB <= N) {  // a whole panel of a run that ends in the partial one
+          for (int k = 0; k < K; ++k)
+#pragma unroll
+            for (int v = 0; v < VN; ++v) vstore16(vload16(0, src + (long)k * ldb + n0 + 16 * v), v, bpw + (long)k * NB);
         } else {
           for (int k = 0; k < K; ++k)
             for (int j = 0; j < NB; ++j)

@@ -1,4 +1,4 @@
-// CPU-shaped GEMM driver (kernels: cl/gemm_cpu.cl). One build of cl/gemm_cpu.cl (-DRM -DVN),
+// CPU-shaped GEMM driver (kernels: cl/gemm_cpu.cl). Two builds of cl/gemm_cpu.cl (-DRM -DVN: tiles 12 x 32, 8 x 48),
 // three kernels, all with work-group size 1. Nothing here waits: every launch is queued.
 //
 // Blocking (GotoBLAS-style, sized for a core's L2):
@@ -18,6 +18,7 @@
 //   reads B in place (no reuse to win).
 //   Kernel arguments are sticky on the shared cl_kernel: every launch sets all of them.
 #include <algorithm>
+#include <cstdlib>
 #include <string>
 
 #include "host/gemm.h"
@@ -25,12 +26,18 @@
 namespace semm {
 
 namespace {
-constexpr int kRM = 12;        // rows of C per work-item
-constexpr int kVN = 2;         // float16 vectors per row
-constexpr int kNB = 16 * kVN;  // columns of C per work-item
+// Two micro-kernel tiles (rows x columns of C per work-item), each its own build of
+// cl/gemm_cpu.cl. 12 x 32 is the faster one when neither pads (1024^3: ~10 % over 8 x 48); 8 x 48
+// wins where M is a multiple of 8 but not of 12 (M = 32, 64: 12 x 32 computes 12.5 % padding).
+struct Tile {
+  int rm, vn, nb;
+};
+constexpr Tile kTile12{12, 2, 32};
+constexpr Tile kTile8{8, 3, 48};
+constexpr double kTile8Speed = 0.9;  // 8 x 48 relative to 12 x 32 on unpadded work (bench_kernels)
 constexpr int kPK = 256;       // k rows per packing work-item, one block (PK)
 constexpr int kPR = 8;         // k rows per packing work-item, all blocks (PR)
-constexpr int kMaxKC = 4608;   // a B panel (kMaxKC x NB floats) is 576 KiB
+constexpr int kMaxKC = 4608;   // a 32-column B panel (kMaxKC x 32 floats) is 576 KiB
 constexpr int kMinKC = 512;
 constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept hot per core
 constexpr size_t kFusedMinPanels = 16;              // fused packing needs this many (panel, batch) items
@@ -42,38 +49,48 @@ constexpr size_t kSplitMaxTiles = 64;               // ... and only when C has f
 constexpr size_t kSplitItems = 128;                 // aim for tiles * S work-items
 constexpr int kSplitMax = 16;
 
-const std::string& options() {
-  static const std::string o = "-DRM=" + std::to_string(kRM) + " -DVN=" + std::to_string(kVN);
-  return o;
-}
+std::string options(const Tile& t) { return "-DRM=" + std::to_string(t.rm) + " -DVN=" + std::to_string(t.vn); }
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
+
+// The tile with the least padded work per unit of speed; SEMM_GEMM_TILE=12 or 8 forces one (A/B runs).
+const Tile& pick_tile(int M, int N) {
+  static const int forced = [] {
+    const char* e = std::getenv("SEMM_GEMM_TILE");
+    return e ? std::atoi(e) : 0;
+  }();
+  if (forced == 12 || forced == 8) return forced == 8 ? kTile8 : kTile12;
+  auto padded = [&](const Tile& t) { return double(cdiv(size_t(M), t.rm) * t.rm) * double(cdiv(size_t(N), t.nb) * t.nb); };
+  return padded(kTile8) < kTile8Speed * padded(kTile12) ? kTile8 : kTile12;
+}
 }  // namespace
 
 namespace {
 // ctr: the problem is the transpose of the caller's (C stored transposed).
 void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   auto& rt = Runtime::get();
-  cl_kernel kpa = rt.kernel("gemm_cpu", "pack_a", options());
-  cl_kernel kpb = rt.kernel("gemm_cpu", "pack_b", options());
-  cl_kernel kmm = rt.kernel("gemm_cpu", "gemm_micro", options());
-
   const int M = d.M, N = d.N, K = d.K;
+  const Tile& tile = pick_tile(M, N);
+  const int rm = tile.rm, nb = tile.nb;
+  const std::string opts = options(tile);
+  cl_kernel kpa = rt.kernel("gemm_cpu", "pack_a", opts);
+  cl_kernel kpb = rt.kernel("gemm_cpu", "pack_b", opts);
+  cl_kernel kmm = rt.kernel("gemm_cpu", "gemm_micro", opts);
   auto tag = [&] {
     return "M" + std::to_string(M) + " N" + std::to_string(N) + " K" + std::to_string(K) + " b" +
            std::to_string(d.batch) + (d.ta ? " ta" : "") + (d.tb ? " tb" : "");
   };
-  const int mblocks = int(cdiv(size_t(M), kRM));
-  const size_t nblocks_all = cdiv(size_t(N), kNB);
+  const int mblocks = int(cdiv(size_t(M), rm));
+  const size_t nblocks_all = cdiv(size_t(N), nb);
   const int batchA = d.strideA == 0 ? 1 : d.batch;
   const int batchB = d.strideB == 0 ? 1 : d.batch;
   // B in place: a single row block has no reuse, so packing would only add traffic.
-  const bool direct_b = !d.tb && mblocks == 1 && N >= kNB;
+  const bool direct_b = !d.tb && mblocks == 1 && N >= nb;
   // Fused: each work-item packs its own B panel and runs all row blocks of a group against it
   // (the panel stays in its core's cache); needs enough panels to keep the cores busy.
   const bool fused = !direct_b && nblocks_all * size_t(d.batch) >= kFusedMinPanels;
   // Narrow N, tall M (e.g. 512 x 64 x 4608): solve C^T = op(B)^T op(A)^T instead, so the big
   // operand streams through the fused panels once instead of being packed and re-read.
-  if (!ctr && !fused && !direct_b && cdiv(size_t(M), kNB) * size_t(d.batch) >= kFusedMinPanels && 4 * N <= M) {
+  if (!ctr && !fused && !direct_b && cdiv(size_t(M), nb) * size_t(d.batch) >= kFusedMinPanels && 4 * N <= M) {
     GemmDesc t = d;
     t.ta = !d.tb, t.tb = !d.ta, t.M = d.N, t.N = d.M, t.lda = d.ldb, t.ldb = d.lda;
     t.offA = d.offB, t.offB = d.offA, t.strideA = d.strideB, t.strideB = d.strideA;
@@ -85,13 +102,13 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   const int pcount = fused && nblocks_all * size_t(d.batch) >= 4 * kFusedMinPanels * kFusedPanels ? kFusedPanels : 1;
 
   // K chunking: equal chunks of at most kc_max.
-  const size_t a_row_bytes = size_t(mblocks) * kRM * sizeof(float);
-  const int kc_max = int(std::min<size_t>(kMaxKC, std::max<size_t>(kMinKC, kL2Budget / a_row_bytes)));
+  const size_t a_row_bytes = size_t(mblocks) * rm * sizeof(float);
+  const int kc_max = int(std::min<size_t>(kMaxKC * size_t(32) / nb, std::max<size_t>(kMinKC, kL2Budget / a_row_bytes)));
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
   // Row-block groups whose packed A fits the budget, of even size.
   const int group_max =
-      std::max(1, int(std::min<size_t>(size_t(mblocks), kL2Budget / (size_t(kRM) * std::max(kc_even, 1) * 4))));
+      std::max(1, int(std::min<size_t>(size_t(mblocks), kL2Budget / (size_t(rm) * std::max(kc_even, 1) * 4))));
   const int ngroups = int(cdiv(size_t(mblocks), size_t(group_max)));
   const int group = int(cdiv(size_t(mblocks), size_t(ngroups)));
 
@@ -102,8 +119,8 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
     const long offB = d.offB + long(k0) * (d.tb ? 1 : d.ldb);
 
     // Pack A (all row blocks of this K chunk, once per distinct A).
-    const long strideAp = d.strideA == 0 ? 0 : long(mblocks) * kRM * kc;
-    BufferPtr ap = rt.alloc(std::max<size_t>(1, size_t(batchA) * mblocks * kRM * size_t(kc)) * sizeof(float));
+    const long strideAp = d.strideA == 0 ? 0 : long(mblocks) * rm * kc;
+    BufferPtr ap = rt.alloc(std::max<size_t>(1, size_t(batchA) * mblocks * rm * size_t(kc)) * sizeof(float));
     if (kc > 0)
       launch(kpa, {d.ta ? 1 : size_t(mblocks), cdiv(size_t(kc), d.ta ? kPR : kPK), size_t(batchA)}, {1, 1, 1},
              int(d.ta), M, kc, mblocks, A, offA, d.lda, d.strideA, ap->mem());
@@ -115,15 +132,15 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
              d.strideB, 1, int(nblocks_all), ctr);
     } else {
       // B panels in N chunks: a packed chunk (all batches) within the budget.
-      const long panelB = long(kc) * kNB;
+      const long panelB = long(kc) * nb;
       const size_t bbatch = fused ? size_t(d.batch) : size_t(batchB);  // fused: one slot per batch
-      const size_t panel_bytes = size_t(std::max(kc, 1)) * kNB * sizeof(float) * bbatch;
+      const size_t panel_bytes = size_t(std::max(kc, 1)) * nb * sizeof(float) * bbatch;
       const size_t budget = fused ? kFusedBpBudget : kBpBudget;
       const size_t chunk_min = fused ? std::min(nblocks_all, cdiv(kFusedMinPanels, size_t(d.batch))) : 1;
       const size_t chunk_blocks = std::max(chunk_min, std::min(nblocks_all, budget / panel_bytes));
       for (size_t nb0 = 0; nb0 < nblocks_all; nb0 += chunk_blocks) {
         const size_t nbc = std::min(chunk_blocks, nblocks_all - nb0);
-        const int nbase = int(nb0 * kNB);
+        const int nbase = int(nb0 * nb);
         const long strideBp = (!fused && d.strideB == 0) ? 0 : long(nbc) * panelB;
         BufferPtr bp = rt.alloc(std::max<size_t>(1, bbatch * nbc * size_t(panelB)) * sizeof(float));
         if (!fused && kc > 0)
@@ -134,7 +151,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
           // fused: one work-item per panel runs the whole group; else one per (row block, panel)
           rt.set_profile_tag(tag);
           launch(kmm, {fused ? 1 : size_t(gsize), cdiv(nbc, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc,
-                 d.alpha, beta, ap->mem(), strideAp, bp->mem(), long(0), panelB, kNB, strideBp, 0, nbase, C, d.offC,
+                 d.alpha, beta, ap->mem(), strideAp, bp->mem(), long(0), panelB, nb, strideBp, 0, nbase, C, d.offC,
                  d.ldc, d.strideC, mb0, fused ? gsize : 1, int(fused && mb0 == 0 && kc > 0), int(d.tb), B, offB, d.ldb,
                  d.strideB, pcount, int(nbc), ctr);
         }
@@ -148,7 +165,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
 // and too many sequential K chunks. K is cut into S equal ranges run as one batched GEMM into
 // partial products (the remainder is added to the first), then summed in a fixed order.
 bool gemm_cpu_split_k(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
-  const size_t tiles = cdiv(size_t(d.M), kRM) * cdiv(size_t(d.N), kNB);
+  const size_t tiles = cdiv(size_t(d.M), kTile12.rm) * cdiv(size_t(d.N), kTile12.nb);
   if (d.batch != 1 || d.K < 2 * kSplitMinK || tiles >= kSplitMaxTiles) return false;
   const int S = int(std::min<size_t>({size_t(kSplitMax), size_t(d.K / kSplitMinK), cdiv(kSplitItems, tiles)}));
   if (S < 2) return false;
@@ -168,7 +185,7 @@ bool gemm_cpu_split_k(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
     r.offB = d.offB + long(S) * (d.tb ? ks : long(ks) * d.ldb);
     gemm_cpu_impl(r, A, B, part->mem(), 0);
   }
-  launch(rt.kernel("gemm_cpu", "sum_partials", options()), {size_t(d.M), cdiv(size_t(d.N), 16)}, {1, 1}, d.M, d.N, S,
+  launch(rt.kernel("gemm_cpu", "sum_partials", options(kTile12)), {size_t(d.M), cdiv(size_t(d.N), 16)}, {1, 1}, d.M, d.N, S,
          part->mem(), d.beta, C, d.offC, d.ldc);
   return true;
 }

@@ -173,6 +173,10 @@ std::vector<Case> gemm_cases() {
   cs.push_back(Case{false, true, 600, 520, 1000, 1.f, 0.5f});  // K chunks x 2 row-block groups, fused
   for (int t = 0; t < 4; ++t)  // fused with several panels per work-item (>= 256 panel x batch items)
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 13, 8200, 5, 1.f, t == 1 ? 0.5f : 0.f, 1, 2, 1});
+  for (int t = 0; t < 4; ++t) {  // ... where the last work-item's run of panels ends in a partial panel
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 13, 8264, 5, 1.f, t == 2 ? 0.5f : 0.f, 1, 2, 1});  // 12 x 32 tile
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 16, 12400, 5, 1.f, t == 1 ? 0.5f : 0.f, 1, 0, 3});  // 8 x 48 tile
+  }
   cs.push_back(Case{false, false, 25, 4100, 7, 1.f, 0.f, 2, 0, 0, false, true});
   for (int t = 0; t < 4; ++t) {  // long K, few tiles: split-K partial products (with a remainder range)
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 17, 31, 5003, -0.75f, t % 2 ? 0.5f : 0.f, 1, 2, 7});
