@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   int reps = 1;
   int chunk = 0;  // --chunk-pairs K: the batch as sequential chunks of K pairs (gradient accumulation)
   bool torch_ref = true;
+  bool profile_g = false;  // --profile-g: the SEMM_PROFILE table covers the (last) G step only
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--config" && i + 1 < argc) cfg = argv[++i];
@@ -51,8 +52,9 @@ int main(int argc, char** argv) {
     else if (a == "--reps" && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (a == "--chunk-pairs" && i + 1 < argc) chunk = std::atoi(argv[++i]);
     else if (a == "--no-torch") torch_ref = false;
+    else if (a == "--profile-g") profile_g = true;
     else {
-      std::printf("usage: bench_train [--config paper|small|tiny] [--pairs P] [--reps N] [--chunk-pairs K] [--no-torch]\n");
+      std::printf("usage: bench_train [--config paper|small|tiny] [--pairs P] [--reps N] [--chunk-pairs K] [--no-torch] [--profile-g]\n");
       return 2;
     }
   }
@@ -103,6 +105,7 @@ int main(int argc, char** argv) {
       double t2 = now_s();
       peak_r1 = std::max(peak_r1, peak_mib());
       rt.reset_peak();
+      if (profile_g) rt.reset_profile();  // SEMM_PROFILE table of the G step alone
       tr.step(b);  // G
       rt.finish();
       double t3 = now_s();
