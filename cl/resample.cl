@@ -285,12 +285,49 @@ inline float4 fir_block4(__global const float* xp, int H, int W, __global const 
                     od.s6, ev.s7, od.s7);
 
 
+#ifdef FIR_SEP
+// Lanes k .. k + 15 of the 32 lanes (lo, hi), k a constant after unrolling (k <= 4).
+inline float16 lane_shift(float16 lo, float16 hi, int k) {
+  switch (k) {
+    case 0: return lo;
+    case 1: return (float16)(lo.s1234, lo.s5678, lo.s9abc, lo.sdef, hi.s0);
+    case 2: return (float16)(lo.s2345, lo.s6789, lo.sabcd, lo.sef, hi.s01);
+    case 3: return (float16)(lo.s3456, lo.s789a, lo.sbcde, lo.sf, hi.s012);
+    default: return (float16)(lo.s4567, lo.s89ab, lo.scdef, hi.s0123);
+  }
+}
+// V = the vertical taps' sum of the 16 input columns from c of output row oy (rows past the
+// plane's edges are zero: skipped)
+#define FIR_VSUM(V, c)                                                   \
+  {                                                                      \
+    V = (float16)(0.f);                                                  \
+    _Pragma("unroll") for (int ky = 0; ky < FIR_KH; ++ky) {              \
+      const int iy = oy + ky - py0;                                      \
+      if (iy < 0 || iy >= H) continue;                                   \
+      V += wa[ky] * vload16(0, xp + iy * W + (c));                       \
+    }                                                                    \
+  }
+// 16 outputs from the vertical sums of their 16 + 15 input columns (lo, hi): the horizontal taps
+#define FIR_HSUM(lo, hi) (FIR_HTAP(lo, hi, 0) + FIR_HTAP(lo, hi, 1) + FIR_HTAP(lo, hi, 2) + FIR_HTAP(lo, hi, 3) + FIR_HTAP(lo, hi, 4))
+#define FIR_HTAP(lo, hi, k) ((k) < FIR_KW ? wb[(k) < FIR_KW ? (k) : 0] * lane_shift(lo, hi, k) : (float16)(0.f))
+#endif
+
+// sep (-DFIR_SEP, up == down == 1, a rank-1 filter kk[ky][kx] = sep[ky] * sep[FIR_KH + kx]): the
+// interior runs as a vertical pass (KH loads per 16 columns) and a horizontal one on lane shifts
+// (KW FMAs), instead of KH x KW loads and FMAs per 16 outputs.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows, int chunk, __global const float* x,
                                                                       int H, int W, __global const float* kk,
                                                                       int px0, int py0, int OH, int OW,
-                                                                      __global float* y) {
+                                                                      __global float* y, __global const float* sep) {
   long r0 = (long)get_global_id(0) * chunk;
   long r1 = min(r0 + chunk, rows);
+#ifdef FIR_SEP
+  float wa[FIR_KH], wb[FIR_KW];
+#pragma unroll
+  for (int i = 0; i < FIR_KH; ++i) wa[i] = sep[i];
+#pragma unroll
+  for (int i = 0; i < FIR_KW; ++i) wb[i] = sep[FIR_KH + i];
+#endif
   // interior: [lo, hi) for the first output of a 16-wide block (hi4: 4-wide), every read in the row
   int lo, hi, hi4;
   if (FIR_UP == 2) {  // ox0 >= px0 and (ox0 + kw - px0) / 2 + V / 2 - 1 <= W - 1
@@ -316,6 +353,24 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
     __global float* yr = y + r * OW;
     int ox = 0;
     for (; ox < OW && ox < lo; ++ox) yr[ox] = fir_point(xp, H, W, kk, px0, py0, oy, ox);
+#ifdef FIR_SEP
+    // ox >= px0 here; block [ox, ox + 16) reads the vertical sums of columns u .. u + 31, u = ox - px0
+    for (; ox + 64 <= OW && ox - px0 + 80 <= W; ox += 64) {  // four blocks: independent chains
+      const int u = ox - px0;
+      float16 v0, v1, v2, v3, v4;
+      FIR_VSUM(v0, u) FIR_VSUM(v1, u + 16) FIR_VSUM(v2, u + 32) FIR_VSUM(v3, u + 48) FIR_VSUM(v4, u + 64)
+      vstore16(FIR_HSUM(v0, v1), 0, yr + ox);
+      vstore16(FIR_HSUM(v1, v2), 0, yr + ox + 16);
+      vstore16(FIR_HSUM(v2, v3), 0, yr + ox + 32);
+      vstore16(FIR_HSUM(v3, v4), 0, yr + ox + 48);
+    }
+    for (; ox + 16 <= OW && ox - px0 + 32 <= W; ox += 16) {
+      const int u = ox - px0;
+      float16 v0, v1;
+      FIR_VSUM(v0, u) FIR_VSUM(v1, u + 16)
+      vstore16(FIR_HSUM(v0, v1), 0, yr + ox);
+    }
+#endif
     // four blocks at once: four independent FMA chains (one chain is latency-bound)
     for (; ox + 64 <= OW && ox + 48 < hi; ox += 64) {
       float16 a0 = (float16)(0.f), a1 = a0, a2 = a0, a3 = a0;

@@ -1,6 +1,7 @@
 // Resampling and layout ops; each linear op's backward is its adjoint, recorded as an op whose
 // own backward is the original op (so double backward works).
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <stdexcept>
 
@@ -25,6 +26,24 @@ const Tensor& taps_on_device(const std::vector<float>& k) {
   return it->second;
 }
 
+// A rank-1 filter's factors, [a (kh) | b (kw)] with kk[i][j] = a[i] * b[j] to float rounding;
+// empty when kk is not one (the CPU rows kernel then runs every tap of the 2-D filter).
+std::vector<float> separable_factors(const std::vector<float>& kk, int kh, int kw) {
+  size_t m = 0;
+  for (size_t i = 1; i < kk.size(); ++i)
+    if (std::fabs(kk[i]) > std::fabs(kk[m])) m = i;
+  const int i0 = int(m) / kw, j0 = int(m) % kw;
+  const double peak = kk[m];
+  if (peak == 0.0) return {};
+  std::vector<float> f(size_t(kh + kw));
+  for (int i = 0; i < kh; ++i) f[size_t(i)] = kk[size_t(i * kw + j0)];
+  for (int j = 0; j < kw; ++j) f[size_t(kh + j)] = float(double(kk[size_t(i0 * kw + j)]) / peak);
+  for (int i = 0; i < kh; ++i)
+    for (int j = 0; j < kw; ++j)
+      if (std::fabs(double(f[size_t(i)]) * f[size_t(kh + j)] - kk[size_t(i * kw + j)]) > 1e-6 * std::fabs(peak)) return {};
+  return f;
+}
+
 size_t rows_per_item(long rows, long row_len) {
   return size_t(std::max<long>(1, std::min<long>(std::max<long>(1, rows / 16), (16384 + row_len - 1) / row_len)));
 }
@@ -47,10 +66,13 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
              std::to_string(kh) + " up" + std::to_string(up) + " down" + std::to_string(down);
     });
     // taps and factors as build constants (a handful of builds: the SEMM blurs and their adjoints)
+    const std::vector<float> sep = up == 1 && down == 1 && kw <= 5 ? separable_factors(kk, kh, kw) : std::vector<float>{};
     const std::string opts = "-DFIR_KH=" + std::to_string(kh) + " -DFIR_KW=" + std::to_string(kw) +
-                             " -DFIR_UP=" + std::to_string(up) + " -DFIR_DOWN=" + std::to_string(down);
+                             " -DFIR_UP=" + std::to_string(up) + " -DFIR_DOWN=" + std::to_string(down) +
+                             (sep.empty() ? "" : " -DFIR_SEP");
+    const Tensor& taps = taps_on_device(kk);
     launch(Runtime::get().kernel("resample", "fir_rows", opts), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk),
-           x.mem(), H, W, taps_on_device(kk).mem(), px0, py0, OH, OW, y.mem());
+           x.mem(), H, W, taps.mem(), px0, py0, OH, OW, y.mem(), sep.empty() ? taps.mem() : taps_on_device(sep).mem());
   } else {
     long total = long(y.numel());
     auto [global, local, chunk] = elementwise_launch(total);

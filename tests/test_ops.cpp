@@ -177,22 +177,33 @@ std::vector<OpCase> table() {
   struct US {
     std::vector<float> k1;
     float gain;
-    int up, down, p0, p1, h;
+    int up, down, p0, p1, h, w = 0;  // w = 0: h + 1 columns
   };
   for (US q : {US{{1, 3, 3, 1}, 1, 1, 1, 2, 1, 5}, US{{1, 2, 1}, 1, 2, 2, 1, 2, 7}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 1, 3},
                US{{1, 3, 3, 1}, 1, 1, 2, 2, 2, 17}, US{{1, 3, 3, 1}, 1, 1, 1, -1, 1, 6},
                US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 17}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 2, 31},  // blur + down 2; its adjoint
                // wide enough for the CPU rows kernel's vector blocks between its point-wise row ends
-               US{{1, 3, 3, 1}, 1, 1, 1, 2, 2, 65}, US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 65}, US{{1, 2, 1}, 1, 1, 2, 1, 1, 65}}) {
+               US{{1, 3, 3, 1}, 1, 1, 1, 2, 2, 65}, US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 65}, US{{1, 2, 1}, 1, 1, 2, 1, 1, 65},
+               // rank-1 filters at up = down = 1 run separably there: rows wide enough for its
+               // four-block and one-block loops and both row ends
+               US{{1, 3, 3, 1}, 4, 1, 1, 1, 1, 3, 161}, US{{1, 3, 3, 1}, 1, 1, 1, 2, 2, 5, 97},
+               US{{1, 2, 1}, 1, 1, 1, 1, 1, 3, 83}, US{{1, 4, 6, 4, 1}, 1, 1, 1, 2, 2, 3, 150}}) {
     auto k = blur_kernel(q.k1, q.gain);
     int kk = int(q.k1.size());
     std::string nm = "upfirdn2d_k" + std::to_string(kk) + "_up" + std::to_string(q.up) + "_down" +
                      std::to_string(q.down) + "_pad" + std::to_string(q.p0) + std::to_string(q.p1);
-    OpCase uf{nm, {{2, 3, q.h, q.h + 1}},
+    if (q.w) nm += "_w" + std::to_string(q.w);
+    OpCase uf{nm, {{2, 3, q.h, q.w ? q.w : q.h + 1}},
               [q, k, kk](const V& x) { return ops::upfirdn2d(x[0], k, kk, kk, q.up, q.down, q.p0, q.p1, q.p0, q.p1); },
               [q, k, kk](const RV& x) { return R::upfirdn2d(x[0], k, kk, kk, q.up, q.down, q.p0, q.p1, q.p0, q.p1); }};
     uf.second_order = q.h <= 7;
     t.push_back(uf);
+  }
+  {  // a filter that is not rank 1 on the same wide rows: every tap of the 2-D filter
+    const std::vector<float> k = {0.1f, -0.3f, 0.2f, 0.5f, 0.05f, 0.4f, -0.2f, 0.3f, 0.15f};
+    t.push_back({"upfirdn2d_k3_not_separable_w150", {{2, 2, 4, 150}},
+                 [k](const V& x) { return ops::upfirdn2d(x[0], k, 3, 3, 1, 1, 1, 1, 1, 1); },
+                 [k](const RV& x) { return R::upfirdn2d(x[0], k, 3, 3, 1, 1, 1, 1, 1, 1); }});
   }
   OpCase bi{"bilinear2x", {{2, 3, 5, 3}}, [](const V& x) { return ops::upsample_bilinear2x(x[0]); },
             [](const RV& x) { return R::bilinear2x(x[0]); }};
