@@ -45,11 +45,15 @@ constexpr long kWinoMinPixels = 4096;
 // Weight gradient by Winograd: transformed input and output gradient of this many bytes per
 // chunk of images (the 16 GEMMs accumulate over chunks).
 constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
-// ... from this many in and out channels: the 16 GEMMs (K = tiles, both operands K-contiguous, so
-// both are transposed when packed) and the 4x larger transformed operands cost about what they
-// save below it (batch 4, GFLOP/s, direct kernel in the same run: c64 128^2 84-93 vs 158-163,
-// c128 64^2 127-180 vs 138-168, c128 32^2 128-211 vs 121-144; c256 32^2 179-263 vs 118-128)
-constexpr int kWinoGradMinC = 256;
+// ... from this many in and out channels and output pixels: the 16 GEMMs (K = tiles, both
+// operands K-contiguous, so both are transposed when packed) and the 4x larger transformed operands
+// cost about what they save on fewer. GFLOP/s, direct kernel in the same runs (3 alternations):
+// c64 128^2 b4 133-178 vs 179-207 (not taken); c128 64^2 b4 192-228 vs 195-200, c128 32^2 b4
+// 252-263 vs 185, b1 (1024 px) 136-205 vs 173-183; c256 32^2 b1 282-296 vs 153-173.
+constexpr int kWinoGradMinC = 128;
+constexpr long kWinoGradMinPixels = 4096;
+constexpr int kWinoGradWideC = 256;  // ... and from 1024 pixels at this many channels
+constexpr long kWinoGradWideMinPixels = 1024;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
 const std::string& options() {
@@ -87,7 +91,10 @@ bool wino_conv_applies(int N, int INC, int H, int W, int spad) {
 bool wino_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
   if (mode == 0 || H % 2 || W % 32) return false;
-  return mode == 2 || (std::min(C, O) >= kWinoGradMinC && long(N) * H * W >= kWinoMinPixels);
+  const int ch = std::min(C, O);
+  const long px = long(N) * H * W;
+  return mode == 2 || (ch >= kWinoGradMinC && px >= kWinoGradMinPixels) ||
+         (ch >= kWinoGradWideC && px >= kWinoGradWideMinPixels);
 }
 
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
