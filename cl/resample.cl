@@ -470,16 +470,18 @@ __kernel void swap_pairs(long total, int chunk, __global const float* x, long ro
 }
 
 // Row form of the bilinear adjoint: one work-item owns input row iy and gathers the (at most four)
-// output rows and columns that read it, with the same weights as bilinear2x.
-// Adjoint, gathered per input row: each output-gradient row oy with a non-zero vertical weight
-// is folded horizontally; interior blocks of 8 input columns take
-// 0.25 g[2i-1] + 0.75 g[2i] + 0.75 g[2i+1] + 0.25 g[2i+2] (even / odd lanes of three loads).
+// output rows and columns that read it, with the same weights as bilinear2x. One input column's
+// horizontal adjoint of one output row, every weight from taps():
 inline float bilinear_adjoint_point(__global const float* gr, int W, int ix) {
   const int OW = 2 * W;
   float s = 0.f;
   for (int ox = max(2 * ix - 2, 0); ox <= min(2 * ix + 2, OW - 1); ++ox) s += tap_weight(ox, W, ix) * gr[ox];
   return s;
 }
+// Input row iy gathers from the (at most 4) output rows with a nonzero weight: their weighted sum
+// is formed first, per block of 32 output columns (two vectors), then the horizontal adjoint of
+// that sum (input column i takes 0.25 g[2i-1] + 0.75 g[2i] + 0.75 g[2i+1] + 0.25 g[2i+2]) as
+// even/odd lanes and one-lane shifts, 16 inputs per store; the row ends go point by point.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_adjoint_rows(long rows, int chunk,
                                                                                      __global const float* g, int H,
                                                                                      int W, __global float* gx) {
@@ -490,19 +492,58 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_adjoint_
     long plane = r / H;
     int iy = (int)(r % H);
     __global float* o = gx + r * W;
-    for (int ix = 0; ix < W; ++ix) o[ix] = 0.f;
-    for (int oy = max(2 * iy - 2, 0); oy <= min(2 * iy + 2, OH - 1); ++oy) {
-      float wy = tap_weight(oy, H, iy);
-      if (wy == 0.f) continue;
-      __global const float* gr = g + (plane * OH + oy) * OW;
-      int ix = 0;
-      for (; ix < W && ix < 1; ++ix) o[ix] += wy * bilinear_adjoint_point(gr, W, ix);
-      for (; ix + 9 <= W; ix += 8) {  // reads g[2 ix - 2, 2 ix + 17] inside the row
-        float16 c = vload16(0, gr + 2 * ix), m = vload16(0, gr + 2 * ix - 2), p = vload16(0, gr + 2 * ix + 2);
-        float8 s = 0.25f * m.odd + 0.75f * c.even + 0.75f * c.odd + 0.25f * p.even;
-        vstore8(vload8(0, o + ix) + wy * s, 0, o + ix);
+    // the contributing output rows, in ascending order (every element sums them in that order)
+    __global const float* gr[4];
+    float wy[4];
+    int nr = 0;
+    for (int oy = max(2 * iy - 2, 0); oy <= min(2 * iy + 2, OH - 1) && nr < 4; ++oy) {
+      const float w = tap_weight(oy, H, iy);
+      if (w == 0.f) continue;
+      gr[nr] = g + (plane * OH + oy) * OW;
+      wy[nr++] = w;
+    }
+    int ix = 0;
+    for (; ix < W && ix < 1; ++ix) {
+      float acc = 0.f;
+      for (int k = 0; k < nr; ++k) acc += wy[k] * bilinear_adjoint_point(gr[k], W, ix);
+      o[ix] = acc;
+    }
+    for (; ix + 16 < W; ix += 16) {  // reads g[2 ix - 1, 2 ix + 32] inside the row
+      float16 v0 = (float16)(0.f), v1 = v0;
+      float left = 0.f, right = 0.f;
+      for (int k = 0; k < nr; ++k) {
+        __global const float* q = gr[k] + 2 * ix;
+        v0 += wy[k] * vload16(0, q);
+        v1 += wy[k] * vload16(0, q + 16);
+        left += wy[k] * q[-1];
+        right += wy[k] * q[32];
       }
-      for (; ix < W; ++ix) o[ix] += wy * bilinear_adjoint_point(gr, W, ix);
+      const float16 e = (float16)(v0.even, v1.even), d = (float16)(v0.odd, v1.odd);
+      const float16 dm = (float16)(left, d.s0123, d.s4567, d.s89ab, d.scde);  // g[2i - 1]
+      const float16 ep = (float16)(e.s1234, e.s5678, e.s9abc, e.sdef, right);  // g[2i + 2]
+      vstore16(0.75f * (e + d) + 0.25f * (dm + ep), 0, o + ix);
+    }
+    // 8-column blocks, the last one shifted left to end at column W - 2 (overlapping the one
+    // before it with the same values); column W - 1 has the edge weights
+    for (int last = W - 9; ix < W - 1 && last >= 1;) {
+      if (ix > last) ix = last;
+      float16 v = (float16)(0.f);
+      float left = 0.f, right = 0.f;
+      for (int k = 0; k < nr; ++k) {
+        __global const float* q = gr[k] + 2 * ix;
+        v += wy[k] * vload16(0, q);
+        left += wy[k] * q[-1];
+        right += wy[k] * q[16];
+      }
+      const float8 e = v.even, d = v.odd;
+      const float8 dm = (float8)(left, d.s0123, d.s456), ep = (float8)(e.s1234, e.s567, right);
+      vstore8(0.75f * (e + d) + 0.25f * (dm + ep), 0, o + ix);
+      ix += 8;
+    }
+    for (; ix < W; ++ix) {
+      float acc = 0.f;
+      for (int k = 0; k < nr; ++k) acc += wy[k] * bilinear_adjoint_point(gr[k], W, ix);
+      o[ix] = acc;
     }
   }
 }

@@ -213,6 +213,12 @@ std::vector<OpCase> table() {
              [](const RV& x) { return R::bilinear2x(x[0]); }};  // the CPU rows kernels' vector blocks
   biw.second_order = true;
   t.push_back(biw);
+  OpCase biw2{"bilinear2x_wide65", {{1, 2, 3, 65}}, [](const V& x) { return ops::upsample_bilinear2x(x[0]); },
+              [](const RV& x) { return R::bilinear2x(x[0]); }};  // several 16-column adjoint blocks and a tail
+  biw2.second_order = true;
+  t.push_back(biw2);
+  t.push_back({"bilinear2x_w10", {{1, 2, 2, 10}}, [](const V& x) { return ops::upsample_bilinear2x(x[0]); },
+               [](const RV& x) { return R::bilinear2x(x[0]); }});  // one 8-column adjoint block between the ends
   t.push_back({"bilinear2x_1x1", {{1, 2, 1, 1}}, [](const V& x) { return ops::upsample_bilinear2x(x[0]); },
                [](const RV& x) { return R::bilinear2x(x[0]); }});
   t.push_back({"concat_c", {{2, 1, 3, 3}, {2, 3, 3, 3}}, [](const V& x) { return ops::concat({x[0], x[1]}, 1); },
