@@ -88,9 +88,10 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   // Fused: each work-item packs its own B panel and runs all row blocks of a group against it
   // (the panel stays in its core's cache); needs enough panels to keep the cores busy.
   const bool fused = !direct_b && nblocks_all * size_t(d.batch) >= kFusedMinPanels;
-  // Narrow N, tall M (e.g. 512 x 64 x 4608): solve C^T = op(B)^T op(A)^T instead, so the big
-  // operand streams through the fused panels once instead of being packed and re-read.
-  if (!ctr && !fused && !direct_b && cdiv(size_t(M), nb) * size_t(d.batch) >= kFusedMinPanels && 4 * N <= M) {
+  // Narrow N, tall M (e.g. 512 x 64 x 4608, 512 x 256 x 4608): solve C^T = op(B)^T op(A)^T
+  // instead, so the big operand streams through the fused panels once instead of being packed
+  // and re-read (m512 n256 k4608: 166 -> 194-209 GFLOP/s, 3 alternations).
+  if (!ctr && !fused && !direct_b && cdiv(size_t(M), nb) * size_t(d.batch) >= kFusedMinPanels && N <= M) {
     GemmDesc t = d;
     t.ta = !d.tb, t.tb = !d.ta, t.M = d.N, t.N = d.M, t.lda = d.ldb, t.ldb = d.lda;
     t.offA = d.offB, t.offB = d.offA, t.strideA = d.strideB, t.strideB = d.strideA;

@@ -186,6 +186,7 @@ std::vector<Case> gemm_cases() {
   for (int t = 0; t < 4; ++t) {  // tall and narrow: solved as C^T = op(B)^T op(A)^T (transposed store)
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 520, 70, 33, 1.f, t == 2 ? 0.5f : 0.f, 1, 1, 3});
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 260, 40, 17, -1.f, 0.25f, 2, 0, 2, t == 1, t == 3});
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 530, 300, 37, 1.f, t == 1 ? 0.5f : 0.f});  // N <= M < 4 N
   }
   return cs;
 }
