@@ -302,7 +302,7 @@ inline float16 lane_shift(float16 lo, float16 hi, int k) {
   {                                                                      \
     V = (float16)(0.f);                                                  \
     _Pragma("unroll") for (int ky = 0; ky < FIR_KH; ++ky) {              \
-      const int iy = oy + ky - py0;                                      \
+      const int iy = oy * FIR_DOWN + ky - py0;                           \
       if (iy < 0 || iy >= H) continue;                                   \
       V += wa[ky] * vload16(0, xp + iy * W + (c));                       \
     }                                                                    \
@@ -312,9 +312,9 @@ inline float16 lane_shift(float16 lo, float16 hi, int k) {
 #define FIR_HTAP(lo, hi, k) ((k) < FIR_KW ? wb[(k) < FIR_KW ? (k) : 0] * lane_shift(lo, hi, k) : (float16)(0.f))
 #endif
 
-// sep (-DFIR_SEP, up == down == 1, a rank-1 filter kk[ky][kx] = sep[ky] * sep[FIR_KH + kx]): the
+// sep (-DFIR_SEP, up == 1, a rank-1 filter kk[ky][kx] = sep[ky] * sep[FIR_KH + kx]): the
 // interior runs as a vertical pass (KH loads per 16 columns) and a horizontal one on lane shifts
-// (KW FMAs), instead of KH x KW loads and FMAs per 16 outputs.
+// (KW FMAs; down == 2: on their even lanes), instead of KH x KW loads and FMAs per 16 outputs.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows, int chunk, __global const float* x,
                                                                       int H, int W, __global const float* kk,
                                                                       int px0, int py0, int OH, int OW,
@@ -353,7 +353,20 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
     __global float* yr = y + r * OW;
     int ox = 0;
     for (; ox < OW && ox < lo; ++ox) yr[ox] = fir_point(xp, H, W, kk, px0, py0, oy, ox);
-#ifdef FIR_SEP
+#if defined(FIR_SEP) && FIR_DOWN == 2
+    // ox >= lo here; block [ox, ox + 16) reads the vertical sums of columns u .. u + 47, u = 2 ox - px0;
+    // tap kx takes the even lanes of the 32 from u + kx
+    for (; ox + 16 <= OW && 2 * ox - px0 + 48 <= W; ox += 16) {
+      const int u = 2 * ox - px0;
+      float16 v0, v1, v2;
+      FIR_VSUM(v0, u) FIR_VSUM(v1, u + 16) FIR_VSUM(v2, u + 32)
+      float16 acc = (float16)(0.f);
+#pragma unroll
+      for (int kx = 0; kx < FIR_KW; ++kx)
+        acc += wb[kx] * (float16)(lane_shift(v0, v1, kx).even, lane_shift(v1, v2, kx).even);
+      vstore16(acc, 0, yr + ox);
+    }
+#elif defined(FIR_SEP)
     // ox >= px0 here; block [ox, ox + 16) reads the vertical sums of columns u .. u + 31, u = ox - px0
     for (; ox + 64 <= OW && ox - px0 + 80 <= W; ox += 64) {  // four blocks: independent chains
       const int u = ox - px0;

@@ -66,7 +66,7 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
              std::to_string(kh) + " up" + std::to_string(up) + " down" + std::to_string(down);
     });
     // taps and factors as build constants (a handful of builds: the SEMM blurs and their adjoints)
-    const std::vector<float> sep = up == 1 && down == 1 && kw <= 5 ? separable_factors(kk, kh, kw) : std::vector<float>{};
+    const std::vector<float> sep = up == 1 && down <= 2 && kw <= 5 ? separable_factors(kk, kh, kw) : std::vector<float>{};
     const std::string opts = "-DFIR_KH=" + std::to_string(kh) + " -DFIR_KW=" + std::to_string(kw) +
                              " -DFIR_UP=" + std::to_string(up) + " -DFIR_DOWN=" + std::to_string(down) +
                              (sep.empty() ? "" : " -DFIR_SEP");

@@ -184,10 +184,12 @@ std::vector<OpCase> table() {
                US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 17}, US{{1, 3, 3, 1}, 4, 2, 1, 2, 2, 31},  // blur + down 2; its adjoint
                // wide enough for the CPU rows kernel's vector blocks between its point-wise row ends
                US{{1, 3, 3, 1}, 1, 1, 1, 2, 2, 65}, US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 65}, US{{1, 2, 1}, 1, 1, 2, 1, 1, 65},
-               // rank-1 filters at up = down = 1 run separably there: rows wide enough for its
+               // rank-1 filters at up = 1 (down 1 or 2) run separably there: rows wide enough for its
                // four-block and one-block loops and both row ends
                US{{1, 3, 3, 1}, 4, 1, 1, 1, 1, 3, 161}, US{{1, 3, 3, 1}, 1, 1, 1, 2, 2, 5, 97},
-               US{{1, 2, 1}, 1, 1, 1, 1, 1, 3, 83}, US{{1, 4, 6, 4, 1}, 1, 1, 1, 2, 2, 3, 150}}) {
+               US{{1, 2, 1}, 1, 1, 1, 1, 1, 3, 83}, US{{1, 4, 6, 4, 1}, 1, 1, 1, 2, 2, 3, 150},
+               US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 3, 161}, US{{1, 3, 3, 1}, 1, 1, 2, 2, 2, 4, 130},  // ... down 2
+               US{{1, 4, 6, 4, 1}, 1, 1, 2, 2, 2, 3, 99}}) {
     auto k = blur_kernel(q.k1, q.gain);
     int kk = int(q.k1.size());
     std::string nm = "upfirdn2d_k" + std::to_string(kk) + "_up" + std::to_string(q.up) + "_down" +
