@@ -48,12 +48,12 @@ constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
 // ... from this many in and out channels and output pixels: the 16 GEMMs (K = tiles, both
 // operands K-contiguous, so both are transposed when packed) and the 4x larger transformed operands
 // cost about what they save on fewer. GFLOP/s, direct kernel in the same runs (3 alternations):
-// c64 128^2 b4 133-178 vs 179-207 (not taken); c128 64^2 b4 192-228 vs 195-200, c128 32^2 b4
-// 252-263 vs 185, b1 (1024 px) 136-205 vs 173-183; c256 32^2 b1 282-296 vs 153-173.
-constexpr int kWinoGradMinC = 128;
-constexpr long kWinoGradMinPixels = 4096;
-constexpr int kWinoGradWideC = 256;  // ... and from 1024 pixels at this many channels
-constexpr long kWinoGradWideMinPixels = 1024;
+// c64 128^2 b4 133-178 vs 179-207; c256 32^2 b1 (1024 px) 282-296 vs 153-173. At 128 channels it
+// was faster in the benchmark (c128 32^2 b4 252-263 vs 185, c128 64^2 b4 192-228 vs 195-200) but
+// not in training (8-iteration paper-config runs: 8.19 vs 8.13 s per iteration), and its chunk
+// buffers raised the pool's peak from 3.61 to 4.13 GiB, so 128-channel layers stay direct.
+constexpr int kWinoGradMinC = 256;
+constexpr long kWinoGradMinPixels = 1024;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
 const std::string& options() {
@@ -91,10 +91,7 @@ bool wino_conv_applies(int N, int INC, int H, int W, int spad) {
 bool wino_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
   if (mode == 0 || H % 2 || W % 32) return false;
-  const int ch = std::min(C, O);
-  const long px = long(N) * H * W;
-  return mode == 2 || (ch >= kWinoGradMinC && px >= kWinoGradMinPixels) ||
-         (ch >= kWinoGradWideC && px >= kWinoGradWideMinPixels);
+  return mode == 2 || (std::min(C, O) >= kWinoGradMinC && long(N) * H * W >= kWinoGradMinPixels);
 }
 
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
