@@ -515,12 +515,15 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_adjoint_
       gr[nr] = g + (plane * OH + oy) * OW;
       wy[nr++] = w;
     }
+    // one input column from every contributing row (the row ends)
+#define BILINEAR_ADJOINT_POINT_ROWS(ix)                                             \
+  {                                                                                 \
+    float acc = 0.f;                                                                \
+    for (int k = 0; k < nr; ++k) acc += wy[k] * bilinear_adjoint_point(gr[k], W, ix); \
+    o[ix] = acc;                                                                    \
+  }
     int ix = 0;
-    for (; ix < W && ix < 1; ++ix) {
-      float acc = 0.f;
-      for (int k = 0; k < nr; ++k) acc += wy[k] * bilinear_adjoint_point(gr[k], W, ix);
-      o[ix] = acc;
-    }
+    for (; ix < W && ix < 1; ++ix) BILINEAR_ADJOINT_POINT_ROWS(ix)
     for (; ix + 16 < W; ix += 16) {  // reads g[2 ix - 1, 2 ix + 32] inside the row
       float16 v0 = (float16)(0.f), v1 = v0;
       float left = 0.f, right = 0.f;
@@ -553,10 +556,7 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bilinear2x_adjoint_
       vstore8(0.75f * (e + d) + 0.25f * (dm + ep), 0, o + ix);
       ix += 8;
     }
-    for (; ix < W; ++ix) {
-      float acc = 0.f;
-      for (int k = 0; k < nr; ++k) acc += wy[k] * bilinear_adjoint_point(gr[k], W, ix);
-      o[ix] = acc;
-    }
+    for (; ix < W; ++ix) BILINEAR_ADJOINT_POINT_ROWS(ix)
+#undef BILINEAR_ADJOINT_POINT_ROWS
   }
 }
