@@ -1,5 +1,6 @@
-// CPU-shaped GEMM driver (kernels: cl/gemm_cpu.cl). Two builds of cl/gemm_cpu.cl (-DRM -DVN: tiles 12 x 32, 8 x 48),
-// three kernels, all with work-group size 1. Nothing here waits: every launch is queued.
+// CPU-shaped GEMM driver (kernels: cl/gemm_cpu.cl). Two builds of cl/gemm_cpu.cl (-DRM -DVN:
+// tiles 12 x 32 and 8 x 48), three kernels each, all with work-group size 1. Nothing here waits:
+// every launch is queued.
 //
 // Blocking (GotoBLAS-style, sized for a core's L2):
 //   K is walked in chunks of kc (beta = 1 after the first chunk); kc is the whole K when all of
@@ -49,7 +50,12 @@ constexpr size_t kSplitMaxTiles = 64;               // ... and only when C has f
 constexpr size_t kSplitItems = 128;                 // aim for tiles * S work-items
 constexpr int kSplitMax = 16;
 
-std::string options(const Tile& t) { return "-DRM=" + std::to_string(t.rm) + " -DVN=" + std::to_string(t.vn); }
+// the build options of a tile, made once (every GEMM call looks its kernels up by them)
+const std::string& options(const Tile& t) {
+  static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3";
+  return t.rm == kTile8.rm ? o8 : o12;
+}
+static_assert(kTile12.rm == 12 && kTile12.vn == 2 && kTile8.rm == 8 && kTile8.vn == 3, "options() spells the tiles");
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 
 // The tile with the least padded work per unit of speed; SEMM_GEMM_TILE=12 or 8 forces one (A/B runs).
@@ -71,7 +77,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   const int M = d.M, N = d.N, K = d.K;
   const Tile& tile = pick_tile(M, N);
   const int rm = tile.rm, nb = tile.nb;
-  const std::string opts = options(tile);
+  const std::string& opts = options(tile);
   cl_kernel kpa = rt.kernel("gemm_cpu", "pack_a", opts);
   cl_kernel kpb = rt.kernel("gemm_cpu", "pack_b", opts);
   cl_kernel kmm = rt.kernel("gemm_cpu", "gemm_micro", opts);
