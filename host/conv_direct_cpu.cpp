@@ -24,7 +24,12 @@ constexpr int kVN = 2;                         // float16 vectors per work-item 
 constexpr int kSEG = 16 * kVN;                 // output positions per work-item
 constexpr int kRW = 3;                         // out channels per backward-weight work-item
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
-constexpr long kMinStepsPerItem = 400;         // backward weight: 16-pixel steps per work-item
+// Backward weight: pixel chunks whose gy and x rows (all channels) take this many bytes, and at
+// least this many 16-pixel steps per work-item. 2 MiB / 1600 against 1 MiB / 400 (bench_kernels,
+// 2 alternations, GFLOP/s): c128 32^2 b4 189-195 -> 215-219, c128 64^2 208-212 -> 220-224, c32
+// 256^2 even (156-183 both); bench_train's conv3x3_bwd_w total 1644 / 1571 -> 1608 / 1537 ms.
+constexpr size_t kBwdWChunkBytes = size_t(2) << 20;
+constexpr long kMinStepsPerItem = 1600;
 constexpr int kSmallPlane = 256;               // backward weight on planes up to this many pixels: GEMM
 constexpr int kPackMaxInC = 32;                // stride-1 forward: packed weights up to this many in channels
 constexpr long kPackMinPixels = 4096;          // ... and from this many output pixels (N x H x W)
@@ -262,8 +267,8 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   BufferPtr gyp = rt.alloc(size_t(N) * OB * kRW * Lp * sizeof(float));  // kRW rows interleaved per block
   launch(kil, {size_t(N) * OB}, {1}, O, OB, H, W, Wp, Lp, gy, gyp->mem());
 
-  // Pixel chunks whose gy and x rows (all channels) fit the L2 budget; small planes group images.
-  const int pch_max = std::max(256, int(kL2Budget / (size_t(O + C) * sizeof(float))) / 16 * 16);
+  // Pixel chunks whose gy and x rows (all channels) take kBwdWChunkBytes; small planes group images.
+  const int pch_max = std::max(256, int(kBwdWChunkBytes / (size_t(O + C) * sizeof(float))) / 16 * 16);
   const int pchunks = int(cdiv(size_t(Lp), size_t(pch_max)));
   const int pch = int(round_up(cdiv(size_t(Lp), size_t(pchunks)), 16));
   const int ipc = pchunks == 1 ? std::max(1, std::min(N, pch_max / Lp)) : 1;

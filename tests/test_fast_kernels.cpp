@@ -357,18 +357,18 @@ std::vector<ConvCase> conv_cases() {
       {1, 1, 1, 1, 1},       {2, 3, 5, 7, 9},     {3, 17, 3, 5, 33}, {2, 3, 17, 17, 40},
       {1, 9, 8, 1, 65},      {2, 20, 11, 4, 4},   {1, 31, 9, 3, 31}, {2, 4, 16, 32, 32},
       {1, 2, 3, 65, 3},      {2, 180, 180, 3, 3},  // weights over the L2 budget: segment-fastest order
-      {1, 10, 10, 100, 150},                       // backward weight in several pixel chunks
+      {1, 10, 10, 100, 300},                       // backward weight in several pixel chunks
       {4, 100, 100, 17, 17},                       // backward weight in several image groups
       {3, 20, 48, 12, 12},                         // small plane: backward weight as one GEMM over the batch
       {2, 3, 17, 40, 65},                          // forward with packed weights (few in channels, many pixels)
       // pad 0 ("valid", after an explicit reflection pad): output (H-2) x (W-2)
       {1, 1, 1, 3, 3, 0},    {2, 3, 5, 7, 9, 0},  {3, 17, 3, 19, 35, 0}, {2, 4, 16, 34, 34, 0},
-      {1, 2, 3, 67, 5, 0},   {1, 10, 10, 102, 152, 0},  // backward weight in several pixel chunks
+      {1, 2, 3, 67, 5, 0},   {1, 10, 10, 102, 302, 0},  // backward weight in several pixel chunks
       {1, 5, 9, 66, 70, 0},                             // forward with packed weights
       // stride 2 (pad 0 after a blur, and pad 1), odd and even sizes
       {1, 1, 1, 3, 3, 0, 2},   {2, 3, 5, 7, 9, 0, 2},   {3, 17, 3, 19, 34, 0, 2}, {2, 4, 16, 65, 65, 0, 2},
       {1, 9, 8, 4, 66, 0, 2},  {2, 3, 5, 8, 9, 1, 2},   {1, 20, 11, 17, 31, 1, 2}, {2, 4, 16, 64, 64, 1, 2},
-      {1, 10, 10, 257, 130, 0, 2},                        // backward weight in several pixel chunks; packed weights
+      {1, 10, 10, 257, 441, 0, 2},                        // backward weight in several pixel chunks; packed weights
       {2, 3, 13, 129, 65, 1, 2},                          // packed weights, pad 1
       {2, 180, 180, 9, 9, 0, 2},                          // weights over the L2 budget
       // Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) by default: >= 64 in channels, W >= 32, even
