@@ -186,6 +186,129 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
   }  // segments
 }
 
+// conv3x3 without the bordered copy, for whole-vector rows (W a multiple of SEG): the same
+// work-items, weights (flip) and accumulation as conv3x3, but the three input rows of a segment
+// are read straight from x (planes SH x SW, plane stride SH*SW): row oy + ky - pad, columns
+// ox0 + kx - pad. pad 0: x is (H+2) x (W+2), every read is inside its row. pad 1: x is H x W;
+// a row above or below the image reads zrow (>= 64 zeros, not advanced per channel) and the
+// first / last segment of a row shifts a zero into the lane left of column 0 / right of W-1.
+#define LOADX_IN(xr, kx, xv) \
+  _Pragma("unroll") for (int v = 0; v < VN; ++v) xv[v] = vload16(0, xr + (kx) - pad + 16 * v);
+// pad 1 only: kx = 0 of the first segment reads column -1 (zero) in lane 0 of vector 0
+#define LOADX_L(xr, kx, xv)                                                                    \
+  _Pragma("unroll") for (int v = 0; v < VN; ++v) {                                               \
+    if ((kx) == 0 && v == 0) {                                                                 \
+      const float16 t = vload16(0, xr);                                                        \
+      xv[0] = (float16)(0.f, t.s0, t.s1, t.s2, t.s3, t.s4, t.s5, t.s6, t.s7, t.s8, t.s9, t.sa, t.sb, t.sc, t.sd, t.se); \
+    } else {                                                                                   \
+      xv[v] = vload16(0, xr + (kx) - 1 + 16 * v);                                              \
+    }                                                                                          \
+  }
+// pad 1 only: kx = 2 of the last segment reads column W (zero) in lane 15 of the last vector
+#define LOADX_R(xr, kx, xv)                                                                    \
+  _Pragma("unroll") for (int v = 0; v < VN; ++v) {                                               \
+    if ((kx) == 2 && v == VN - 1) {                                                            \
+      const float16 t = vload16(0, xr + 16 * v);                                               \
+      xv[v] = (float16)(t.s1, t.s2, t.s3, t.s4, t.s5, t.s6, t.s7, t.s8, t.s9, t.sa, t.sb, t.sc, t.sd, t.se, t.sf, 0.f); \
+    } else {                                                                                   \
+      xv[v] = vload16(0, xr + (kx) - 1 + 16 * v);                                              \
+    }                                                                                          \
+  }
+// both (a row of one segment)
+#define LOADX_LR(xr, kx, xv)                                                                   \
+  _Pragma("unroll") for (int v = 0; v < VN; ++v) {                                               \
+    if ((kx) == 0 && v == 0) {                                                                 \
+      const float16 t = vload16(0, xr);                                                        \
+      xv[0] = (float16)(0.f, t.s0, t.s1, t.s2, t.s3, t.s4, t.s5, t.s6, t.s7, t.s8, t.s9, t.sa, t.sb, t.sc, t.sd, t.se); \
+    } else if ((kx) == 2 && v == VN - 1) {                                                     \
+      const float16 t = vload16(0, xr + 16 * v);                                               \
+      xv[v] = (float16)(t.s1, t.s2, t.s3, t.s4, t.s5, t.s6, t.s7, t.s8, t.s9, t.sa, t.sb, t.sc, t.sd, t.se, t.sf, 0.f); \
+    } else {                                                                                   \
+      xv[v] = vload16(0, xr + (kx) - 1 + 16 * v);                                              \
+    }                                                                                          \
+  }
+#define ROWS_CI_LOOP(LOADX, TOFF)                                                   \
+  for (int ci = 0; ci < INC; ++ci) {                                                \
+    const long wo = (long)ci * cs;                                                  \
+    _Pragma("unroll") for (int ky = 0; ky < 3; ++ky) {                              \
+      __global const float* xr = rp[ky];                                            \
+      _Pragma("unroll") for (int kx = 0; kx < 3; ++kx) {                            \
+        float16 xv[VN];                                                             \
+        LOADX(xr, kx, xv)                                                           \
+        _Pragma("unroll") for (int r = 0; r < RO; ++r) {                            \
+          const float16 wv = (float16)(wr[r][wo + TOFF(ky * 3 + kx)]);              \
+          _Pragma("unroll") for (int v = 0; v < VN; ++v) acc[r][v] = fma(wv, xv[v], acc[r][v]); \
+        }                                                                           \
+      }                                                                             \
+    }                                                                               \
+    _Pragma("unroll") for (int ky = 0; ky < 3; ++ky) rp[ky] += rs[ky];              \
+  }
+#define ROWS_FLIPS(LOADX)              \
+  if (flip == 2) {                     \
+    ROWS_CI_LOOP(LOADX, TPACK)         \
+  } else if (flip) {                   \
+    ROWS_CI_LOOP(LOADX, TMINUS)        \
+  } else {                             \
+    ROWS_CI_LOOP(LOADX, TPLUS)         \
+  }
+
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void conv3x3_rows(int INC, int OUTC, int H, int W, int pad, int G, int nseg, int spw, __global const float* x,
+                  __global const float* zrow, __global const float* w, int flip, __global float* y) {
+  const int ob = get_global_id(2) * G + get_global_id(0);
+  if (ob * RO >= OUTC) return;
+  const int nsw = (nseg + spw - 1) / spw;
+  const int sw = get_global_id(1) % nsw;
+  const int n = get_global_id(1) / nsw;
+  const int seg_end = min(nseg, (sw + 1) * spw);
+  const int nsegrow = W / SEG, SW = W + 2 - 2 * pad, SH = H + 2 - 2 * pad;
+  const long PS = (long)SH * SW;
+  const long cs = flip == 2 ? 9 * RO : flip ? (long)OUTC * 9 : 9;
+  __global const float* wr[RO];
+#pragma unroll
+  for (int r = 0; r < RO; ++r) {
+    const long oc = min(ob * RO + r, OUTC - 1);
+    wr[r] = flip == 2 ? w + (long)ob * INC * 9 * RO + r : w + (flip ? oc * 9 : oc * INC * 9);
+  }
+  for (int seg = sw * spw; seg < seg_end; ++seg) {
+    const int oy = seg / nsegrow, ox0 = (seg % nsegrow) * SEG;
+    __global const float* rp[3];
+    long rs[3];
+#pragma unroll
+    for (int ky = 0; ky < 3; ++ky) {
+      const int sy = oy + ky - pad;
+      const bool in = sy >= 0 && sy < SH;
+      rp[ky] = in ? x + (long)n * INC * PS + (long)sy * SW + ox0 : zrow + 16;
+      rs[ky] = in ? PS : 0;
+    }
+    float16 acc[RO][VN];
+#pragma unroll
+    for (int r = 0; r < RO; ++r)
+#pragma unroll
+      for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
+    const bool left = pad && ox0 == 0, right = pad && ox0 + SEG == W;
+    if (left && right) {
+      ROWS_FLIPS(LOADX_LR)
+    } else if (left) {
+      ROWS_FLIPS(LOADX_L)
+    } else if (right) {
+      ROWS_FLIPS(LOADX_R)
+    } else {
+      ROWS_FLIPS(LOADX_IN)
+    }
+    __global float* yn = y + (long)n * OUTC * H * W;
+#pragma unroll
+    for (int r = 0; r < RO; ++r) {
+      const int oc = ob * RO + r;
+      if (oc < OUTC) {
+        __global float* yr = yn + ((long)oc * H + oy) * W + ox0;
+#pragma unroll
+        for (int v = 0; v < VN; ++v) vstore16(acc[r][v], v, yr);
+      }
+    }
+  }
+}
+
 // Lane i of the result = sum of the lanes of v[i], i < 16.
 inline float16 hsum16(float16* v) {
   float16 a[8], b[4], c[2];

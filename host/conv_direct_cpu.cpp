@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdlib>
+#include <numeric>
 #include <string>
 #include <vector>
 
@@ -86,6 +87,15 @@ std::atomic<int>& winograd_mode() {
   return mode;
 }
 
+// SEMM_CONV_ROWS=0: always the bordered copy (A/B runs, tests); default: rows read in place.
+std::atomic<int>& rows_mode() {
+  static std::atomic<int> mode{[] {
+    const char* e = std::getenv("SEMM_CONV_ROWS");
+    return e && std::string(e) == "0" ? 0 : 1;
+  }()};
+  return mode;
+}
+
 // Whether Winograd takes an N x INC -> H x W stride-1 forward / backward data (input bordered by
 // spad), or the weight gradient of an N x C -> O, H x W layer (whole 16-tile vectors along rows).
 bool wino_conv_applies(int N, int INC, int H, int W, int spad) {
@@ -133,14 +143,30 @@ BufferPtr bordered(int planes, int SH, int SW, int off, int OH, int OW, cl_mem s
   return xp;
 }
 
+// Whether conv3x3_bordered reads a stride-1 input (C planes of SH x SW) in place (rows_pad):
+// whole row segments (W a multiple of kSEG), so every read stays inside its row (kernel
+// conv3x3_rows), and planes whose stride spreads them over the L2 sets. A work-item reads
+// the same rows of all C planes; at a stride of 128 KiB (2 MiB L2 / 16 ways) or a multiple they
+// all fall in one set and miss: c32 256^2 batch 4 in place 215 vs 232 GFLOP/s from the copy,
+// while c128 32^2 (4 KiB planes) gains 262 -> 307 (forward) and 254 -> 292 (backward data).
+// (At most 8 planes per set position: c128 64^2 has 16 and stays with the copy.)
+constexpr size_t kL2SetPeriod = size_t(128) << 10;
+bool rows_in_place(int C, int SH, int SW, int W) {
+  if (W < kSEG || W % kSEG || !rows_mode().load()) return false;
+  const size_t positions = kL2SetPeriod / std::gcd(size_t(SH) * SW * sizeof(float), kL2SetPeriod);
+  return size_t(C) <= 8 * positions;
+}
+
 // out[N][OUTC][H][W] = sum over the 3x3 window of xp (from bordered(), for an H x W output);
 // flip: w is (INC, OUTC, 3, 3), transposed and flipped.
 // opts / wpad / XS select the build and layout: stride 1 (options(), W + 2, padded_plane) or
 // stride 2 (options_s2(), W + 1, 4 * phase_plane).
+// rows_pad 0 or 1 (stride 1, see rows_in_place): xp is the unbordered input of that pad instead,
+// read in place, which saves the bordered copy (a full pass over the input).
 void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem w, int flip, cl_mem out,
-                      const std::string& opts = options(), int wpad = 2, int XS = 0) {
+                      const std::string& opts = options(), int wpad = 2, int XS = 0, int rows_pad = -1) {
   auto& rt = Runtime::get();
-  cl_kernel kcv = rt.kernel("conv_direct_cpu", "conv3x3", opts);
+  cl_kernel kcv = rt.kernel("conv_direct_cpu", rows_pad >= 0 ? "conv3x3_rows" : "conv3x3", opts);
   const int Wp = W + wpad;
   if (XS == 0) XS = padded_plane(H, W);
   const int ro = wpad == 1 ? kRO_S2 : kRO;
@@ -150,7 +176,7 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   const int nsegrow = int(cdiv(size_t(W), kSEG));
   const double row_use = double(W) / double(nsegrow * kSEG);
   const double flat_use = double(H) * W / double(round_up(size_t(H) * Wp, kSEG));
-  const int rowmode = W >= kSEG && row_use >= flat_use;
+  const int rowmode = rows_pad >= 0 || (W >= kSEG && row_use >= flat_use);
   const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, kSEG);
   // Out-channel blocks in groups whose weights fit the L2 budget: a group's weights stay in cache
   // while the input streams through once (the out-channel block is the fastest id).
@@ -177,6 +203,16 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   // segments per work-item: at least ~kMinCiPerItem in-channel passes of work each
   // (stride 1 only: measured slower for the stride-2 build, e.g. 32 -> 64 at 257^2: 55 vs 103 GFLOP/s)
   const int spw = wpad == 1 ? 1 : int(std::max<size_t>(1, std::min<size_t>(S, cdiv(kMinCiPerItem, size_t(INC)))));
+  if (rows_pad >= 0) {
+    BufferPtr zrow = rt.alloc(64 * sizeof(float));  // the zero row above / below the image
+    const float zero = 0.f;
+    cl_check(clEnqueueFillBuffer(rt.queue(), zrow->mem(), &zero, sizeof(float), 0, 64 * sizeof(float), 0, nullptr,
+                                 nullptr),
+             "clEnqueueFillBuffer");
+    launch(kcv, {size_t(G), cdiv(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, rows_pad, G,
+           int(S), spw, xp, zrow->mem(), w, flip, out);
+    return;
+  }
   launch(kcv, {size_t(G), cdiv(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode,
          G, int(S), spw, xp, w, flip, out, long(0));
 }
@@ -297,6 +333,7 @@ BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW,
   return phase_split(planes, H, W, pad, OH, OW, src);
 }
 int set_conv_winograd(int mode) { return winograd_mode().exchange(mode); }
+int set_conv_rows(int mode) { return rows_mode().exchange(mode); }
 bool conv_winograd_applies(const ConvDesc& d, int pass) {
   if (!is_direct_3x3(d)) return false;
   if (pass == 0) return wino_conv_applies(d.N, d.C, d.OH, d.OW, d.pad);
@@ -313,6 +350,10 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
   }
   if (!is_direct_3x3(d)) return false;
   if (conv3x3_winograd(d.N, d.C, d.O, d.OH, d.OW, x, d.H, d.W, d.pad, w, 0, y)) return true;
+  if (rows_in_place(d.C, d.H, d.W, d.OW)) {
+    conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, x, w, 0, y, options(), 2, 0, d.pad);
+    return true;
+  }
   BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
   conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
   return true;
@@ -325,6 +366,10 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
   // The adjoint of a 3x3 stride-1 convolution with pad p is the 3x3 convolution of gy bordered
   // by 2 - p zeros, with the weight transposed (c <-> o) and flipped; its output is H x W.
   if (conv3x3_winograd(d.N, d.O, d.C, d.H, d.W, gy, d.OH, d.OW, 2 - d.pad, w, 1, gx)) return true;
+  if (d.pad == 1 && rows_in_place(d.O, d.OH, d.OW, d.W)) {  // the adjoint of "same" is "same"
+    conv3x3_bordered(d.N, d.O, d.C, d.H, d.W, gy, w, 1, gx, options(), 2, 0, 1);
+    return true;
+  }
   BufferPtr gp = bordered(d.N * d.O, d.OH, d.OW, 2 - d.pad, d.H, d.W, gy);
   conv3x3_bordered(d.N, d.O, d.C, d.H, d.W, gp->mem(), w, 1, gx);
   return true;

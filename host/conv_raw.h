@@ -39,6 +39,9 @@ BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW,
 // 1 where it is faster than the direct kernel (the default), 2 wherever it applies (even output
 // sizes); returns the previous mode
 int set_conv_winograd(int mode);
+// stride-1 direct kernels on whole-vector rows: 1 read the input in place (the default), 0 always
+// from a zero-bordered copy (as SEMM_CONV_ROWS=0); returns the previous mode
+int set_conv_rows(int mode);
 // whether the current mode runs pass 0 (forward), 1 (backward data) or 2 (weight gradient) of d
 // on the Winograd kernels
 bool conv_winograd_applies(const ConvDesc& d, int pass);

@@ -383,6 +383,11 @@ std::vector<ConvCase> conv_cases() {
       {1, 64, 20, 6, 66, 0},  // pad 0 forward
       {1, 20, 64, 6, 66, 0},  // pad 0 backward data: gy bordered by 2 (phase_split with pad 2)
       {1, 70, 66, 3, 34, 0},  // odd output height: stays on the direct kernels
+      // stride 1 on whole-vector rows (W a multiple of 32), read in place (conv3x3_rows): first and
+      // last segment of a row, interior ones, one row, packed weights (few in channels, >= 4096
+      // pixels), pad 0
+      {1, 3, 17, 65, 64},  {2, 5, 9, 7, 96},   {1, 3, 5, 1, 32}, {3, 31, 17, 3, 128},
+      {1, 4, 6, 5, 98, 0}, {2, 17, 3, 3, 34, 0},
   };
 }
 
@@ -390,18 +395,24 @@ std::vector<ConvCase> conv_cases() {
 
 TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   std::mt19937 g(77);
-  // Winograd (stride 1, even sizes) where it is faster (the default), everywhere it applies, never
-  for (int wino : {1, 2, 0}) {
-    const int was = detail::set_conv_winograd(wino);
-    for (const ConvCase& c : conv_cases())
-      for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
-        if (wino != 1 && c.stride != 1) continue;  // not affected
-        INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
-                   << " stride=" << c.stride << " pass=" << int(p) << " winograd mode " << wino);
-        CHECK(run_conv_case(c, p, g) == 0);
-      }
-    detail::set_conv_winograd(was);
-  }
+  // Winograd (stride 1, even sizes) where it is faster (the default), everywhere it applies, never;
+  // without it, the stride-1 direct kernels also from the bordered copy only (rows mode 0)
+  for (int wino : {1, 2, 0})
+    for (int rows : {1, 0}) {
+      if (rows == 0 && wino != 0) continue;
+      const int was = detail::set_conv_winograd(wino), was_rows = detail::set_conv_rows(rows);
+      for (const ConvCase& c : conv_cases())
+        for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
+          if ((wino != 1 || rows != 1) && c.stride != 1) continue;  // not affected
+          if (rows == 0 && p == Pass::BwdWeight) continue;          // not affected
+          INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
+                     << " stride=" << c.stride << " pass=" << int(p) << " winograd mode " << wino << " rows mode "
+                     << rows);
+          CHECK(run_conv_case(c, p, g) == 0);
+        }
+      detail::set_conv_winograd(was);
+      detail::set_conv_rows(was_rows);
+    }
 }
 
 TEST_CASE("direct convolutions decline what they do not handle") {
