@@ -1,6 +1,7 @@
 // CPU-shaped direct 3x3 convolutions, stride 1 (zero pad 1 or 0) and stride 2 for the forward and
 // weight gradient (kernels: cl/conv_direct_cpu.cl; builds -DRO -DVN and -DS2, work-group size 1),
-// and Winograd F(2x2, 3x3) for the larger stride-1 layers (cl/conv_wino_cpu.cl).
+// Winograd F(2x2, 3x3) for the larger stride-1 layers (cl/conv_wino_cpu.cl), and an
+// out-channel-vectorised kernel for small stride-1 images (cl/conv_ocvec_cpu.cl).
 // Every other case returns false and the caller falls back to im2col + GEMM. Nothing here waits:
 // scratch buffers stay referenced until their kernels are enqueued (the queue is in order).
 #include <algorithm>
@@ -155,6 +156,49 @@ bool rows_in_place(int C, int SH, int SW, int W) {
   if (W < kSEG || W % kSEG || !rows_mode().load()) return false;
   const size_t positions = kL2SetPeriod / std::gcd(size_t(SH) * SW * sizeof(float), kL2SetPeriod);
   return size_t(C) <= 8 * positions;
+}
+
+// Small images: out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of kOcRP pixels x
+// 16*kOcVN out channels, for stride-1 forward / backward data on planes of at most 16 x 16 (the
+// direct kernel's flattened 16-pixel vectors leave a third of the lanes idle at 8 x 8), from
+// kOcMinPixels output pixels (N x H x W): below that the weight packing costs more than it saves.
+// Against the direct kernel (2 alternations, GFLOP/s): forward c512 8^2 batch 4 192-196 -> 256-264,
+// c256 16^2 batch 4 245-252 -> 276-285, batch 1 even; backward data c512 8^2 148-155 -> 239-242
+// (batch 4), 123-132 -> 142-160 (batch 1), c256 16^2 228 -> 267-273 (batch 4), c512 4^2 batch 4
+// 85-101 -> 110-116; c512 4^2 batch 1 (16 pixels) 120 -> 57-78 forward, so it stays direct.
+// 8 x 48 tiles (VN 3) were slower (c512 8^2: 57 vs 43 ms for the same launches).
+constexpr int kOcRP = 8, kOcVN = 2, kOcMaxW = 16;
+constexpr long kOcMinPixels = 64;
+// SEMM_CONV_OC=0: never (A/B runs); =all: wherever the shape allows (tests).
+std::atomic<int>& oc_mode() {
+  static std::atomic<int> mode{[] {
+    const std::string e = std::getenv("SEMM_CONV_OC") ? std::getenv("SEMM_CONV_OC") : "";
+    return e == "0" ? 0 : e == "all" ? 2 : 1;
+  }()};
+  return mode;
+}
+bool oc_applies(int N, int H, int W) {
+  const int mode = oc_mode().load();
+  if (mode == 0 || W > kOcMaxW || (W % kOcRP && kOcRP % W) || (H * W) % kOcRP) return false;
+  return mode == 2 || long(N) * H * W >= kOcMinPixels;
+}
+// out (N, OUTC, H, W) from xp (bordered(), for an H x W output) and w (flip as in conv3x3_bordered).
+void conv3x3_oc(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem w, int flip, cl_mem out) {
+  auto& rt = Runtime::get();
+  const std::string opts = "-DRP=" + std::to_string(kOcRP) + " -DVN=" + std::to_string(kOcVN) + " -DW=" + std::to_string(W);
+  const int OB = int(cdiv(size_t(OUTC), 16 * kOcVN));
+  BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * kOcVN * sizeof(float));
+  // work-items (16 k's of the forward weight, ob) or (ob, in channel of the transposed one)
+  const size_t kb = cdiv(size_t(INC) * 9, 16);
+  launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
+         {1, 1}, INC, OUTC, flip, w, wpk->mem());
+  rt.set_profile_tag([&] {
+    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
+           std::to_string(H) + "x" + std::to_string(W) + (flip == 1 ? " bwd_data" : "") +
+           " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W);
+  });
+  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(H) * W / kOcRP, size_t(OB), size_t(N)}, {1, 1, 1},
+         INC, OUTC, H, padded_plane(H, W), xp, wpk->mem(), out);
 }
 
 // out[N][OUTC][H][W] = sum over the 3x3 window of xp (from bordered(), for an H x W output);
@@ -334,6 +378,7 @@ BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW,
 }
 int set_conv_winograd(int mode) { return winograd_mode().exchange(mode); }
 int set_conv_rows(int mode) { return rows_mode().exchange(mode); }
+int set_conv_oc(int mode) { return oc_mode().exchange(mode); }
 bool conv_winograd_applies(const ConvDesc& d, int pass) {
   if (!is_direct_3x3(d)) return false;
   if (pass == 0) return wino_conv_applies(d.N, d.C, d.OH, d.OW, d.pad);
@@ -350,6 +395,11 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
   }
   if (!is_direct_3x3(d)) return false;
   if (conv3x3_winograd(d.N, d.C, d.O, d.OH, d.OW, x, d.H, d.W, d.pad, w, 0, y)) return true;
+  if (oc_applies(d.N, d.OH, d.OW)) {
+    BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
+    conv3x3_oc(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
+    return true;
+  }
   if (rows_in_place(d.C, d.H, d.W, d.OW)) {
     conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, x, w, 0, y, options(), 2, 0, d.pad);
     return true;
@@ -366,6 +416,11 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
   // The adjoint of a 3x3 stride-1 convolution with pad p is the 3x3 convolution of gy bordered
   // by 2 - p zeros, with the weight transposed (c <-> o) and flipped; its output is H x W.
   if (conv3x3_winograd(d.N, d.O, d.C, d.H, d.W, gy, d.OH, d.OW, 2 - d.pad, w, 1, gx)) return true;
+  if (oc_applies(d.N, d.H, d.W)) {
+    BufferPtr gp = bordered(d.N * d.O, d.OH, d.OW, 2 - d.pad, d.H, d.W, gy);
+    conv3x3_oc(d.N, d.O, d.C, d.H, d.W, gp->mem(), w, 1, gx);
+    return true;
+  }
   if (d.pad == 1 && rows_in_place(d.O, d.OH, d.OW, d.W)) {  // the adjoint of "same" is "same"
     conv3x3_bordered(d.N, d.O, d.C, d.H, d.W, gy, w, 1, gx, options(), 2, 0, 1);
     return true;

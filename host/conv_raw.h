@@ -42,6 +42,9 @@ int set_conv_winograd(int mode);
 // stride-1 direct kernels on whole-vector rows: 1 read the input in place (the default), 0 always
 // from a zero-bordered copy (as SEMM_CONV_ROWS=0); returns the previous mode
 int set_conv_rows(int mode);
+// stride-1 forward / backward data on small images vectorised along out channels: 0 never (as
+// SEMM_CONV_OC=0), 1 from enough pixels (the default), 2 wherever the shape allows; returns the previous mode
+int set_conv_oc(int mode);
 // whether the current mode runs pass 0 (forward), 1 (backward data) or 2 (weight gradient) of d
 // on the Winograd kernels
 bool conv_winograd_applies(const ConvDesc& d, int pass);

@@ -388,6 +388,11 @@ std::vector<ConvCase> conv_cases() {
       // pixels), pad 0
       {1, 3, 17, 65, 64},  {2, 5, 9, 7, 96},   {1, 3, 5, 1, 32}, {3, 31, 17, 3, 128},
       {1, 4, 6, 5, 98, 0}, {2, 17, 3, 3, 34, 0},
+      // small images vectorised along out channels (conv3x3_oc; every case in mode 2 below):
+      // 16 x 16 transposes of the weights (in channels a multiple of 16) or one at a time,
+      // a partial block of out channels, tiles of two rows (W = 4), pad 0
+      {2, 16, 40, 8, 8},   {1, 33, 17, 16, 16}, {3, 5, 64, 4, 4}, {1, 48, 32, 2, 8}, {2, 7, 9, 10, 10, 0},
+      {1, 64, 64, 8, 8},
   };
 }
 
@@ -396,23 +401,28 @@ std::vector<ConvCase> conv_cases() {
 TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   std::mt19937 g(77);
   // Winograd (stride 1, even sizes) where it is faster (the default), everywhere it applies, never;
-  // without it, the stride-1 direct kernels also from the bordered copy only (rows mode 0)
-  for (int wino : {1, 2, 0})
-    for (int rows : {1, 0}) {
-      if (rows == 0 && wino != 0) continue;
-      const int was = detail::set_conv_winograd(wino), was_rows = detail::set_conv_rows(rows);
-      for (const ConvCase& c : conv_cases())
-        for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
-          if ((wino != 1 || rows != 1) && c.stride != 1) continue;  // not affected
-          if (rows == 0 && p == Pass::BwdWeight) continue;          // not affected
-          INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
-                     << " stride=" << c.stride << " pass=" << int(p) << " winograd mode " << wino << " rows mode "
-                     << rows);
-          CHECK(run_conv_case(c, p, g) == 0);
-        }
-      detail::set_conv_winograd(was);
-      detail::set_conv_rows(was_rows);
-    }
+  // without it, the stride-1 direct kernels also from the bordered copy only (rows mode 0), and
+  // the out-channel-vectorised kernel on every small image it takes (oc mode 2)
+  struct Modes {
+    int wino, rows, oc;
+  };
+  for (Modes m : {Modes{1, 1, 1}, Modes{2, 1, 1}, Modes{0, 1, 1}, Modes{0, 0, 1}, Modes{0, 1, 2}}) {
+    const int was = detail::set_conv_winograd(m.wino), was_rows = detail::set_conv_rows(m.rows),
+              was_oc = detail::set_conv_oc(m.oc);
+    const bool default_modes = m.wino == 1 && m.rows == 1 && m.oc == 1;
+    for (const ConvCase& c : conv_cases())
+      for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
+        if (!default_modes && c.stride != 1) continue;                         // not affected
+        if ((m.rows == 0 || m.oc == 2) && p == Pass::BwdWeight) continue;     // not affected
+        INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
+                   << " stride=" << c.stride << " pass=" << int(p) << " modes winograd " << m.wino << " rows "
+                   << m.rows << " oc " << m.oc);
+        CHECK(run_conv_case(c, p, g) == 0);
+      }
+    detail::set_conv_winograd(was);
+    detail::set_conv_rows(was_rows);
+    detail::set_conv_oc(was_oc);
+  }
 }
 
 TEST_CASE("direct convolutions decline what they do not handle") {

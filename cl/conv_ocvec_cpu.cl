@@ -1,0 +1,128 @@
+// CPU-shaped 3x3 convolution (stride 1) for small images, vectorised along out channels: the
+// shape of the GEMM micro-kernel (cl/gemm_cpu.cl) with A read in place from the zero-bordered
+// input. The direct kernel (cl/conv_direct_cpu.cl) runs 16-pixel vectors along the flattened
+// bordered rows, so on 8 x 8 images a third of its lanes are border or padding; here every lane
+// is an out channel and every broadcast a real pixel.
+//
+// Work-item: RP output pixels (consecutive in the H x W output, within one row when RP <= W,
+// whole rows when RP > W) x 16*VN out channels, RP*VN float16 accumulators. Per in channel and
+// tap: VN vector loads of packed weights, RP broadcasts of input pixels, RP*VN FMAs.
+//   xp:  bordered input planes ((H+2) x Wp, Wp = W + 2, plane stride XS; host bordered()),
+//   wp:  weights packed by pack_w_oc, wp[ob][ci][t][j] = wt(ob*16VN + j, ci, t) (0 past OUTC),
+//   y:   (N, OUTC, H, W).
+// Builds: -DRP -DVN -DW (the image width, so every pixel offset is a constant).
+#ifndef RP
+#define RP 8
+#endif
+#ifndef VN
+#define VN 2
+#endif
+#ifndef W
+#define W 8
+#endif
+#define OBW (16 * VN)
+#define WP (W + 2)
+// input offset of pixel r of a tile (relative to the tile's first pixel), in the bordered plane
+#define POFF(r) (RP <= W ? (r) : ((r) / W) * WP + (r) % W)
+
+// r[i] (16 rows) -> r[i] = column i, by four rounds of zipping row i with row i + 8.
+inline void transpose16(float16* r) {
+  const uint16 lo = (uint16)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+  const uint16 hi = (uint16)(8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31);
+  for (int round = 0; round < 4; ++round) {
+    float16 o[16];
+#pragma unroll
+    for (int i = 0; i < 8; ++i) {
+      o[2 * i] = shuffle2(r[i], r[i + 8], lo);
+      o[2 * i + 1] = shuffle2(r[i], r[i + 8], hi);
+    }
+#pragma unroll
+    for (int i = 0; i < 16; ++i) r[i] = o[i];
+  }
+}
+
+// wp[ob][k][j] = wt(ob*16VN + j, ci, t), k = ci*9 + t (0 past OUTC), from
+// flip 0: the forward weight (OUTC, INC, 3, 3), wt(oc, ci, t) = w[oc][ci][t]: work-item (kb, ob)
+//         moves 16 k's of 16 out channels at a time as a 16 x 16 transpose (INC a multiple of
+//         16; else one element at a time); k blocks fastest, so the rows are read in sequence;
+// flip 1: w is (INC, OUTC, 3, 3) read transposed and flipped (backward data), wt = w[ci][oc][8-t]:
+//         work-item (ob, ci), reads of 16VN*9 contiguous floats.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void pack_w_oc(int INC, int OUTC, int flip, __global const float* w, __global float* wp) {
+  const int ob = get_global_id(flip ? 0 : 1), K = INC * 9;
+  __global float* o = wp + (long)ob * K * OBW;
+  if (!flip) {
+    const int k0 = get_global_id(0) * 16;
+    if (k0 >= K) return;
+#pragma unroll
+    for (int v = 0; v < VN; ++v) {
+      const int oc0 = ob * OBW + 16 * v;
+      if (K % 16 == 0 && oc0 + 16 <= OUTC) {
+        float16 r[16];
+#pragma unroll
+        for (int i = 0; i < 16; ++i) r[i] = vload16(0, w + (long)(oc0 + i) * K + k0);
+        transpose16(r);
+#pragma unroll
+        for (int i = 0; i < 16; ++i) vstore16(r[i], 0, o + (long)(k0 + i) * OBW + 16 * v);
+      } else {
+        for (int i = 0; i < 16 && k0 + i < K; ++i)
+          for (int j = 0; j < 16; ++j)
+            o[(long)(k0 + i) * OBW + 16 * v + j] = oc0 + j < OUTC ? w[(long)(oc0 + j) * K + k0 + i] : 0.f;
+      }
+    }
+    return;
+  }
+  const int ci = get_global_id(1);
+  if (ci >= INC) return;
+  for (int j = 0; j < OBW; ++j) {
+    const int oc = ob * OBW + j;
+#pragma unroll
+    for (int t = 0; t < 9; ++t) o[(ci * 9 + t) * OBW + j] = oc < OUTC ? w[((long)ci * OUTC + oc) * 9 + 8 - t] : 0.f;
+  }
+}
+
+// Work-item (pixel tile, ob, n): tiles fastest, so consecutive work-items share the block's
+// weights (INC x 9 x 16VN floats) in cache.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __global const float* wp,
+                __global float* y) {
+  const int tile = get_global_id(0), ob = get_global_id(1), n = get_global_id(2);
+  const int p0 = tile * RP, oy0 = p0 / W, ox0 = p0 - oy0 * W;
+  __global const float* xs = xp + (long)n * INC * XS + oy0 * WP + ox0;
+  __global const float* wq = wp + (long)ob * INC * 9 * OBW;
+  float16 acc[RP][VN];
+#pragma unroll
+  for (int r = 0; r < RP; ++r)
+#pragma unroll
+    for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
+  for (int ci = 0; ci < INC; ++ci) {
+#pragma unroll
+    for (int ky = 0; ky < 3; ++ky)
+#pragma unroll
+      for (int kx = 0; kx < 3; ++kx) {
+        float16 wv[VN];
+#pragma unroll
+        for (int v = 0; v < VN; ++v) wv[v] = vload16(v, wq + (ky * 3 + kx) * OBW);
+#pragma unroll
+        for (int r = 0; r < RP; ++r) {
+          const float16 xb = (float16)(xs[POFF(r) + ky * WP + kx]);
+#pragma unroll
+          for (int v = 0; v < VN; ++v) acc[r][v] = fma(xb, wv[v], acc[r][v]);
+        }
+      }
+    xs += XS;
+    wq += 9 * OBW;
+  }
+  __global float* yn = y + (long)n * OUTC * H * W + p0;
+#pragma unroll
+  for (int v = 0; v < VN; ++v)
+#pragma unroll
+    for (int r = 0; r < RP; ++r) {
+      float t[16];
+      vstore16(acc[r][v], 0, t);
+      for (int j = 0; j < 16; ++j) {
+        const int oc = ob * OBW + 16 * v + j;
+        if (oc < OUTC) yn[(long)oc * H * W + r] = t[j];
+      }
+    }
+}
