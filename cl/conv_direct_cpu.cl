@@ -59,8 +59,10 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
     __global float* row = dst + (yy + oy) * dstride;
     __global const float* s = src + (long)yy * W;
     for (int xx = 0; xx < ox; ++xx) row[xx] = 0.f;
-    for (int xx = 0; xx < W; ++xx) row[ox + xx] = s[xx];
-    for (int xx = ox + W; xx < dstride; ++xx) row[xx] = 0.f;
+    int xx = 0;
+    for (; xx + 16 <= W; xx += 16) vstore16(vload16(0, s + xx), 0, row + ox + xx);
+    for (; xx < W; ++xx) row[ox + xx] = s[xx];
+    for (xx = ox + W; xx < dstride; ++xx) row[xx] = 0.f;
   }
   for (i = (H + oy) * dstride; i < PS; ++i) dst[i] = 0.f;
 }
