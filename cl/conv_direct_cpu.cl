@@ -194,6 +194,8 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
 // ox0 + kx - pad. pad 0: x is (H+2) x (W+2), every read is inside its row. pad 1: x is H x W;
 // a row above or below the image reads zrow (>= 64 zeros, not advanced per channel) and the
 // first / last segment of a row shifts a zero into the lane left of column 0 / right of W-1.
+// (Four separate macros: one LOADX_EDGES(L, R) with constant flags and the same branches
+// compiled to slower code, c128 32^2 forward 232 vs 308 GFLOP/s.)
 #define LOADX_IN(xr, kx, xv) \
   _Pragma("unroll") for (int v = 0; v < VN; ++v) xv[v] = vload16(0, xr + (kx) - pad + 16 * v);
 // pad 1 only: kx = 0 of the first segment reads column -1 (zero) in lane 0 of vector 0

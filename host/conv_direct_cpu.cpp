@@ -111,6 +111,13 @@ bool wino_grad_applies(int N, int C, int O, int H, int W) {
 }
 
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
+// SEMM_PROFILE=2 tag of a 3x3 launch: shape, pass and the direct convolution's GFLOP.
+void tag_conv(int N, int INC, int OUTC, int H, int W, const char* what) {
+  Runtime::get().set_profile_tag([&] {
+    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " + std::to_string(H) +
+           "x" + std::to_string(W) + what + " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W);
+  });
+}
 // 3x3 with the given stride and zero padding 1 or 0 (e.g. after an explicit reflection pad or blur).
 bool is_direct_3x3(const ConvDesc& d, int stride = 1) {
   return d.kh == 3 && d.kw == 3 && d.stride == stride && (d.pad == 0 || d.pad == 1) && d.N > 0 && d.C > 0 && d.O > 0 &&
@@ -192,11 +199,7 @@ void conv3x3_oc(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem w, int
   const size_t kb = cdiv(size_t(INC) * 9, 16);
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
          {1, 1}, INC, OUTC, flip, w, wpk->mem());
-  rt.set_profile_tag([&] {
-    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
-           std::to_string(H) + "x" + std::to_string(W) + (flip == 1 ? " bwd_data" : "") +
-           " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W);
-  });
+  tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data" : "");
   launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(H) * W / kOcRP, size_t(OB), size_t(N)}, {1, 1, 1},
          INC, OUTC, H, padded_plane(H, W), xp, wpk->mem(), out);
 }
@@ -239,11 +242,7 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
            wpk->mem());
     w = wpk->mem(), flip = 2;
   }
-  rt.set_profile_tag([&] {
-    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
-           std::to_string(H) + "x" + std::to_string(W) + (flip == 1 ? " bwd_data" : "") + (wpad == 1 ? " s2" : "") +
-           " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W);
-  });
+  tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data" : wpad == 1 ? " s2" : "");
   // segments per work-item: at least ~kMinCiPerItem in-channel passes of work each
   // (stride 1 only: measured slower for the stride-2 build, e.g. 32 -> 64 at 257^2: 55 vs 103 GFLOP/s)
   const int spw = wpad == 1 ? 1 : int(std::max<size_t>(1, std::min<size_t>(S, cdiv(kMinCiPerItem, size_t(INC)))));
@@ -287,11 +286,7 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   launch(rt.kernel("conv_wino_cpu", "wino_weights", options_wino()), {size_t(OBN), size_t(INC)}, {1, 1}, INC, OUTC,
          OBN, flip, w, up->mem());
   BufferPtr scratch = rt.alloc(items * size_t(16) * (size_t(INC) + kWinoRO) * TB * sizeof(float));
-  rt.set_profile_tag([&] {
-    return "N" + std::to_string(N) + " " + std::to_string(INC) + "->" + std::to_string(OUTC) + " " +
-           std::to_string(H) + "x" + std::to_string(W) + (flip == 1 ? " bwd_data" : "") +
-           " gflop=" + std::to_string(2e-9 * 9 * N * INC * OUTC * H * W) + " (direct-equivalent)";
-  });
+  tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data (Winograd)" : " (Winograd)");
   launch(rt.kernel("conv_wino_cpu", "wino_fwd", options_wino()), {items}, {1}, INC, OUTC, TH, TW, PQ, nblk, int(jobs),
          OBN, rowmode, nvr, nobg, xq->mem(), up->mem(), scratch->mem(), out);
   return true;
@@ -359,10 +354,7 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   const size_t len = size_t(O) * C * 9;
   BufferPtr part;
   if (nchunks > 1) part = rt.alloc(size_t(nchunks) * len * sizeof(float));
-  rt.set_profile_tag([&] {
-    return "N" + std::to_string(N) + " " + std::to_string(C) + "->" + std::to_string(O) + " " + std::to_string(H) +
-           "x" + std::to_string(W) + (wpad == 1 ? " s2" : "") + " gflop=" + std::to_string(2e-9 * 9 * N * C * O * H * W);
-  });
+  tag_conv(N, C, O, H, W, wpad == 1 ? " s2" : "");
   launch(kbw, {cdiv(size_t(O), kRW), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
          pch, pchunks, cc, xp, gyp->mem(), nchunks > 1 ? part->mem() : gw);
   if (nchunks > 1) launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));
