@@ -1,16 +1,19 @@
-// CPU-shaped 3x3 convolution (stride 1) for small images, vectorised along out channels: the
-// shape of the GEMM micro-kernel (cl/gemm_cpu.cl) with A read in place from the zero-bordered
+// CPU-shaped 3x3 convolution vectorised along out channels, for small images (stride 1) and
+// stride 2: the shape of the GEMM micro-kernel (cl/gemm_cpu.cl) with A read in place from the
 // input. The direct kernel (cl/conv_direct_cpu.cl) runs 16-pixel vectors along the flattened
-// bordered rows, so on 8 x 8 images a third of its lanes are border or padding; here every lane
-// is an out channel and every broadcast a real pixel.
+// bordered rows, so on 8 x 8 images a third of its lanes are border or padding, and at stride 2
+// it needs the input split into phases; here every lane is an out channel and every broadcast
+// a real pixel.
 //
-// Work-item: RP output pixels (consecutive in the H x W output, within one row when RP <= W,
+// Work-item: RP output pixels (consecutive in the OH x W output, within one row when RP <= W,
 // whole rows when RP > W) x 16*VN out channels, RP*VN float16 accumulators. Per in channel and
 // tap: VN vector loads of packed weights, RP broadcasts of input pixels, RP*VN FMAs.
-//   xp:  bordered input planes ((H+2) x Wp, Wp = W + 2, plane stride XS; host bordered()),
+//   xp:  input planes (plane stride XS, row stride SW) that need no border: stride 1 reads the
+//        zero-bordered copy (host bordered(), SW = W + 2), stride 2 the input of a pad-0
+//        convolution itself (SW = its width); output pixel (oy, ox) reads from S*oy, S*ox on,
 //   wp:  weights packed by pack_w_oc, wp[ob][ci][t][j] = wt(ob*16VN + j, ci, t) (0 past OUTC),
-//   y:   (N, OUTC, H, W).
-// Builds: -DRP -DVN -DW (the image width, so every pixel offset is a constant).
+//   y:   (N, OUTC, OH, W).
+// Builds: -DRP -DVN -DW (output width) -DS (stride) -DSW, so every pixel offset is a constant.
 #ifndef RP
 #define RP 8
 #endif
@@ -20,10 +23,15 @@
 #ifndef W
 #define W 8
 #endif
+#ifndef S
+#define S 1
+#endif
+#ifndef SW
+#define SW (W + 2)
+#endif
 #define OBW (16 * VN)
-#define WP (W + 2)
-// input offset of pixel r of a tile (relative to the tile's first pixel), in the bordered plane
-#define POFF(r) (RP <= W ? (r) : ((r) / W) * WP + (r) % W)
+// input offset of pixel r of a tile (relative to the tile's first pixel)
+#define POFF(r) (RP <= W ? S * (r) : ((r) / W) * S * SW + S * ((r) % W))
 
 // r[i] (16 rows) -> r[i] = column i, by four rounds of zipping row i with row i + 8.
 inline void transpose16(float16* r) {
@@ -88,7 +96,7 @@ void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __gl
                 __global float* y) {
   const int tile = get_global_id(0), ob = get_global_id(1), n = get_global_id(2);
   const int p0 = tile * RP, oy0 = p0 / W, ox0 = p0 - oy0 * W;
-  __global const float* xs = xp + (long)n * INC * XS + oy0 * WP + ox0;
+  __global const float* xs = xp + (long)n * INC * XS + S * (oy0 * SW + ox0);
   __global const float* wq = wp + (long)ob * INC * 9 * OBW;
   float16 acc[RP][VN];
 #pragma unroll
@@ -105,7 +113,7 @@ void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __gl
         for (int v = 0; v < VN; ++v) wv[v] = vload16(v, wq + (ky * 3 + kx) * OBW);
 #pragma unroll
         for (int r = 0; r < RP; ++r) {
-          const float16 xb = (float16)(xs[POFF(r) + ky * WP + kx]);
+          const float16 xb = (float16)(xs[POFF(r) + ky * SW + kx]);
 #pragma unroll
           for (int v = 0; v < VN; ++v) acc[r][v] = fma(xb, wv[v], acc[r][v]);
         }

@@ -1,7 +1,7 @@
 // CPU-shaped direct 3x3 convolutions, stride 1 (zero pad 1 or 0) and stride 2 for the forward and
 // weight gradient (kernels: cl/conv_direct_cpu.cl; builds -DRO -DVN and -DS2, work-group size 1),
 // Winograd F(2x2, 3x3) for the larger stride-1 layers (cl/conv_wino_cpu.cl), and an
-// out-channel-vectorised kernel for small stride-1 images (cl/conv_ocvec_cpu.cl).
+// out-channel-vectorised kernel for small stride-1 images and stride 2 (cl/conv_ocvec_cpu.cl).
 // Every other case returns false and the caller falls back to im2col + GEMM. Nothing here waits:
 // scratch buffers stay referenced until their kernels are enqueued (the queue is in order).
 #include <algorithm>
@@ -184,24 +184,40 @@ std::atomic<int>& oc_mode() {
   }()};
   return mode;
 }
+// Tiles of kOcRP output pixels fit an OH x OW output (within a row, or whole rows).
+bool oc_tiles_fit(int OH, int OW) { return (OW % kOcRP == 0 || kOcRP % OW == 0) && (OH * OW) % kOcRP == 0; }
 bool oc_applies(int N, int H, int W) {
   const int mode = oc_mode().load();
-  if (mode == 0 || W > kOcMaxW || (W % kOcRP && kOcRP % W) || (H * W) % kOcRP) return false;
+  if (mode == 0 || W > kOcMaxW || !oc_tiles_fit(H, W)) return false;
   return mode == 2 || long(N) * H * W >= kOcMinPixels;
 }
-// out (N, OUTC, H, W) from xp (bordered(), for an H x W output) and w (flip as in conv3x3_bordered).
-void conv3x3_oc(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem w, int flip, cl_mem out) {
+// Stride 2 (pad 0, reading x in place: no phase split) from kOcS2MinC in channels. Against the
+// phase-split direct kernel (batch 4, 2 alternations, GFLOP/s): c512 17^2 156-158 -> 251-253,
+// c256 -> 512 33^2 209-212 -> 271-276, c512 9^2 105 -> 133-137, c64 -> 128 129^2 184 -> 199-201,
+// c128 -> 256 65^2 even (225-231); c32 -> 64 257^2 148-152 -> 143-145.
+constexpr int kOcS2MinC = 64;
+bool oc_s2_applies(const ConvDesc& d) {
+  const int mode = oc_mode().load();
+  if (mode == 0 || d.pad != 0 || !oc_tiles_fit(d.OH, d.OW)) return false;
+  return mode == 2 || d.C >= kOcS2MinC;
+}
+// out (N, OUTC, OH, OW) from xp and w (flip as in conv3x3_bordered): stride 1, xp from bordered()
+// for an OH x OW output; stride 2, xp the input of a pad-0 convolution (planes IH x IW).
+void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, int flip, cl_mem out, int stride = 1,
+                int IH = 0, int IW = 0) {
   auto& rt = Runtime::get();
-  const std::string opts = "-DRP=" + std::to_string(kOcRP) + " -DVN=" + std::to_string(kOcVN) + " -DW=" + std::to_string(W);
+  const int SW = stride == 1 ? OW + 2 : IW, XS = stride == 1 ? padded_plane(OH, OW) : IH * IW;
+  const std::string opts = "-DRP=" + std::to_string(kOcRP) + " -DVN=" + std::to_string(kOcVN) + " -DW=" +
+                           std::to_string(OW) + " -DS=" + std::to_string(stride) + " -DSW=" + std::to_string(SW);
   const int OB = int(cdiv(size_t(OUTC), 16 * kOcVN));
   BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * kOcVN * sizeof(float));
   // work-items (16 k's of the forward weight, ob) or (ob, in channel of the transposed one)
   const size_t kb = cdiv(size_t(INC) * 9, 16);
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
          {1, 1}, INC, OUTC, flip, w, wpk->mem());
-  tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data" : "");
-  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(H) * W / kOcRP, size_t(OB), size_t(N)}, {1, 1, 1},
-         INC, OUTC, H, padded_plane(H, W), xp, wpk->mem(), out);
+  tag_conv(N, INC, OUTC, OH, OW, flip == 1 ? " bwd_data" : stride == 2 ? " s2" : "");
+  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(OH) * OW / kOcRP, size_t(OB), size_t(N)}, {1, 1, 1},
+         INC, OUTC, OH, XS, xp, wpk->mem(), out);
 }
 
 // out[N][OUTC][H][W] = sum over the 3x3 window of xp (from bordered(), for an H x W output);
@@ -380,6 +396,10 @@ bool conv_winograd_applies(const ConvDesc& d, int pass) {
 }  // namespace detail
 
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
+  if (is_direct_3x3(d, 2) && oc_s2_applies(d)) {  // x read in place
+    conv3x3_oc(d.N, d.C, d.O, d.OH, d.OW, x, w, 0, y, 2, d.H, d.W);
+    return true;
+  }
   if (is_direct_3x3(d, 2)) {  // on the four phases of x, so every tap reads contiguous vectors
     BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
     conv3x3_bordered(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y, options_s2(), 1, 4 * phase_plane(d.OH, d.OW));

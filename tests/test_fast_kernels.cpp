@@ -393,6 +393,8 @@ std::vector<ConvCase> conv_cases() {
       // a partial block of out channels, tiles of two rows (W = 4), pad 0
       {2, 16, 40, 8, 8},   {1, 33, 17, 16, 16}, {3, 5, 64, 4, 4}, {1, 48, 32, 2, 8}, {2, 7, 9, 10, 10, 0},
       {1, 64, 64, 8, 8},
+      // ... and at stride 2 with pad 0, x read in place (>= 64 in channels by default)
+      {2, 64, 40, 17, 17, 0, 2}, {1, 64, 32, 9, 9, 0, 2}, {1, 70, 33, 33, 65, 0, 2},
   };
 }
 
@@ -402,7 +404,7 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   std::mt19937 g(77);
   // Winograd (stride 1, even sizes) where it is faster (the default), everywhere it applies, never;
   // without it, the stride-1 direct kernels also from the bordered copy only (rows mode 0), and
-  // the out-channel-vectorised kernel on every small image it takes (oc mode 2)
+  // the out-channel-vectorised kernel on every small image and stride-2 input it takes (oc mode 2)
   struct Modes {
     int wino, rows, oc;
   };
@@ -412,8 +414,9 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
     const bool default_modes = m.wino == 1 && m.rows == 1 && m.oc == 1;
     for (const ConvCase& c : conv_cases())
       for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
-        if (!default_modes && c.stride != 1) continue;                         // not affected
-        if ((m.rows == 0 || m.oc == 2) && p == Pass::BwdWeight) continue;     // not affected
+        // not affected: stride 2 except its forward in oc mode 2; the weight gradient in rows mode 0 / oc mode 2
+        if (!default_modes && c.stride != 1 && !(m.oc == 2 && p == Pass::Fwd)) continue;
+        if ((m.rows == 0 || m.oc == 2) && p == Pass::BwdWeight) continue;
         INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
                    << " stride=" << c.stride << " pass=" << int(p) << " modes winograd " << m.wino << " rows "
                    << m.rows << " oc " << m.oc);
