@@ -94,6 +94,24 @@ void repitch(int H, int W, int oy, int ox, int dstride, int PS, __global const f
     xs += XS;                                                                       \
   }
 #define TPLUS(t) (t)
+// The RO weight-row pointers wr of out-channel block ob and their stride cs per in channel
+// (flip as above; past OUTC the last row, computed and not stored).
+#define WEIGHT_ROWS(wr, cs)                                                                  \
+  const long cs = flip == 2 ? 9 * RO : flip ? (long)OUTC * 9 : 9;                           \
+  __global const float* wr[RO];                                                             \
+  _Pragma("unroll") for (int r = 0; r < RO; ++r) {                                          \
+    const long oc = min(ob * RO + r, OUTC - 1);                                              \
+    wr[r] = flip == 2 ? w + (long)ob * INC * 9 * RO + r : w + (flip ? oc * 9 : oc * INC * 9); \
+  }
+// acc (RO x VN vectors) to out channels ob*RO + r (< OUTC) of image yn at row oy, columns ox0 ...
+#define STORE_SEGMENT(yn, oy, ox0)                                                  \
+  _Pragma("unroll") for (int r = 0; r < RO; ++r) {                                  \
+    const int oc = ob * RO + r;                                                     \
+    if (oc < OUTC) {                                                                \
+      __global float* yr = yn + ((long)oc * H + (oy)) * W + (ox0);                  \
+      _Pragma("unroll") for (int v = 0; v < VN; ++v) vstore16(acc[r][v], v, yr);    \
+    }                                                                               \
+  }
 #define TMINUS(t) (8 - (t))
 #define TPACK(t) ((t)*RO)
 
@@ -133,13 +151,7 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
 #endif
   const int p0 = rowmode ? (seg / nsegrow) * Wp + (seg % nsegrow) * SEG : seg * SEG;
   __global const float* xs = xp + (long)n * INC * XS + p0;
-  __global const float* wr[RO];
-  const long cs = flip == 2 ? 9 * RO : flip ? (long)OUTC * 9 : 9;
-#pragma unroll
-  for (int r = 0; r < RO; ++r) {
-    const long oc = min(ob * RO + r, OUTC - 1);
-    wr[r] = flip == 2 ? w + (long)ob * INC * 9 * RO + r : w + (flip ? oc * 9 : oc * INC * 9);
-  }
+  WEIGHT_ROWS(wr, cs)
 
   float16 acc[RO][VN];
 #pragma unroll
@@ -158,15 +170,7 @@ void conv3x3(int INC, int OUTC, int H, int W, int XS, int nsegrow, int rowmode, 
   __global float* yn = y + offY + (long)n * OUTC * H * W;
   const int oy0 = p0 / Wp, ox0 = p0 - oy0 * Wp;
   if (ox0 + SEG <= W && oy0 < H) {
-#pragma unroll
-    for (int r = 0; r < RO; ++r) {
-      const int oc = ob * RO + r;
-      if (oc < OUTC) {
-        __global float* yr = yn + ((long)oc * H + oy0) * W + ox0;
-#pragma unroll
-        for (int v = 0; v < VN; ++v) vstore16(acc[r][v], v, yr);
-      }
-    }
+    STORE_SEGMENT(yn, oy0, ox0)
     continue;
   }
 #pragma unroll
@@ -267,13 +271,7 @@ void conv3x3_rows(int INC, int OUTC, int H, int W, int pad, int G, int nseg, int
   const int seg_end = min(nseg, (sw + 1) * spw);
   const int nsegrow = W / SEG, SW = W + 2 - 2 * pad, SH = H + 2 - 2 * pad;
   const long PS = (long)SH * SW;
-  const long cs = flip == 2 ? 9 * RO : flip ? (long)OUTC * 9 : 9;
-  __global const float* wr[RO];
-#pragma unroll
-  for (int r = 0; r < RO; ++r) {
-    const long oc = min(ob * RO + r, OUTC - 1);
-    wr[r] = flip == 2 ? w + (long)ob * INC * 9 * RO + r : w + (flip ? oc * 9 : oc * INC * 9);
-  }
+  WEIGHT_ROWS(wr, cs)
   for (int seg = sw * spw; seg < seg_end; ++seg) {
     const int oy = seg / nsegrow, ox0 = (seg % nsegrow) * SEG;
     __global const float* rp[3];
@@ -301,15 +299,7 @@ void conv3x3_rows(int INC, int OUTC, int H, int W, int pad, int G, int nseg, int
       ROWS_FLIPS(LOADX_IN)
     }
     __global float* yn = y + (long)n * OUTC * H * W;
-#pragma unroll
-    for (int r = 0; r < RO; ++r) {
-      const int oc = ob * RO + r;
-      if (oc < OUTC) {
-        __global float* yr = yn + ((long)oc * H + oy) * W + ox0;
-#pragma unroll
-        for (int v = 0; v < VN; ++v) vstore16(acc[r][v], v, yr);
-      }
-    }
+    STORE_SEGMENT(yn, oy, ox0)
   }
 }
 
