@@ -121,16 +121,19 @@ void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __gl
     xs += XS;
     wq += 9 * OBW;
   }
+  // the tile's RP pixels are consecutive in each output plane: one RP-float run per out channel
   __global float* yn = y + (long)n * OUTC * H * W + p0;
 #pragma unroll
-  for (int v = 0; v < VN; ++v)
+  for (int v = 0; v < VN; ++v) {
+    float t[RP][16];
 #pragma unroll
-    for (int r = 0; r < RP; ++r) {
-      float t[16];
-      vstore16(acc[r][v], 0, t);
-      for (int j = 0; j < 16; ++j) {
-        const int oc = ob * OBW + 16 * v + j;
-        if (oc < OUTC) yn[(long)oc * H * W + r] = t[j];
-      }
+    for (int r = 0; r < RP; ++r) vstore16(acc[r][v], 0, t[r]);
+    for (int j = 0; j < 16; ++j) {
+      const int oc = ob * OBW + 16 * v + j;
+      if (oc >= OUTC) break;
+      __global float* yo = yn + (long)oc * H * W;
+#pragma unroll
+      for (int r = 0; r < RP; ++r) yo[r] = t[r][j];
     }
+  }
 }

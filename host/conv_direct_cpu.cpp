@@ -165,16 +165,26 @@ bool rows_in_place(int C, int SH, int SW, int W) {
   return size_t(C) <= 8 * positions;
 }
 
-// Small images: out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of kOcRP pixels x
-// 16*kOcVN out channels, for stride-1 forward / backward data on planes of at most 16 x 16 (the
-// direct kernel's flattened 16-pixel vectors leave a third of the lanes idle at 8 x 8), from
-// kOcMinPixels output pixels (N x H x W): below that the weight packing costs more than it saves.
-// Against the direct kernel (2 alternations, GFLOP/s): forward c512 8^2 batch 4 192-196 -> 256-264,
-// c256 16^2 batch 4 245-252 -> 276-285, batch 1 even; backward data c512 8^2 148-155 -> 239-242
-// (batch 4), 123-132 -> 142-160 (batch 1), c256 16^2 228 -> 267-273 (batch 4), c512 4^2 batch 4
-// 85-101 -> 110-116; c512 4^2 batch 1 (16 pixels) 120 -> 57-78 forward, so it stays direct.
-// 8 x 48 tiles (VN 3) were slower (c512 8^2: 57 vs 43 ms for the same launches).
-constexpr int kOcRP = 8, kOcVN = 2, kOcMaxW = 16;
+// Out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of kOcRP pixels x 16*kOcVN out
+// channels, for stride-1 forward / backward data on images of at most kOcMaxW wide (the direct
+// kernel's flattened 16-pixel vectors leave a third of the lanes idle at 8 x 8) or with at most
+// kOcMaxInC in channels (where it beats the direct kernel), from kOcMinPixels output pixels
+// (N x H x W): below that the weight packing costs more than it saves; and for every stride-2
+// forward with pad 0, reading x in place instead of its phase split. GFLOP/s against the direct
+// kernel (2 alternations, the stride-1 rows with Winograd off):
+//   forward   c512 8^2 batch 4 192-196 -> 256-264, c256 16^2 batch 4 245-252 -> 276-285, batch 1
+//             even; c32 256^2 207-232 -> 238-248 (batch 1), 196-208 -> 236-238 (batch 4);
+//             c128 64^2 and 32^2 slower (270-306 -> 201-282), so they stay direct (or Winograd);
+//   bwd data  c512 8^2 148-155 -> 239-242 (batch 4), 123-132 -> 142-160 (batch 1), c256 16^2
+//             228 -> 267-273 (batch 4), c512 4^2 batch 4 85-101 -> 110-116, c32 256^2 203-212 ->
+//             232-250 (batch 1), 200-213 -> 223-234 (batch 4);
+//   stride 2  c32 -> 64 257^2 140 -> 234-242, c64 -> 128 129^2 186-200 -> 277-300, c128 -> 256
+//             65^2 213-223 -> 278-281, c512 17^2 156 -> 239-253, c256 -> 512 33^2 210 -> 260-276
+//             (all batch 4);
+//   c512 4^2 batch 1 (16 pixels) forward 120 -> 57-78, so it stays direct. 8 x 48 tiles (VN 3)
+//   were slower (c512 8^2: 57 vs 43 ms for the same launches). Training (bench_train, 3
+//   alternations with SEMM_CONV_OC=0): 7.29-7.46 vs 7.67-7.92 s per iteration.
+constexpr int kOcRP = 8, kOcVN = 2, kOcMaxW = 16, kOcMaxInC = 64;
 constexpr long kOcMinPixels = 64;
 // SEMM_CONV_OC=0: never (A/B runs); =all: wherever the shape allows (tests).
 std::atomic<int>& oc_mode() {
@@ -186,21 +196,12 @@ std::atomic<int>& oc_mode() {
 }
 // Tiles of kOcRP output pixels fit an OH x OW output (within a row, or whole rows).
 bool oc_tiles_fit(int OH, int OW) { return (OW % kOcRP == 0 || kOcRP % OW == 0) && (OH * OW) % kOcRP == 0; }
-bool oc_applies(int N, int H, int W) {
+bool oc_applies(int N, int INC, int H, int W) {
   const int mode = oc_mode().load();
-  if (mode == 0 || W > kOcMaxW || !oc_tiles_fit(H, W)) return false;
-  return mode == 2 || long(N) * H * W >= kOcMinPixels;
+  if (mode == 0 || !oc_tiles_fit(H, W)) return false;
+  return mode == 2 || ((W <= kOcMaxW || INC <= kOcMaxInC) && long(N) * H * W >= kOcMinPixels);
 }
-// Stride 2 (pad 0, reading x in place: no phase split) from kOcS2MinC in channels. Against the
-// phase-split direct kernel (batch 4, 2 alternations, GFLOP/s): c512 17^2 156-158 -> 251-253,
-// c256 -> 512 33^2 209-212 -> 271-276, c512 9^2 105 -> 133-137, c64 -> 128 129^2 184 -> 199-201,
-// c128 -> 256 65^2 even (225-231); c32 -> 64 257^2 148-152 -> 143-145.
-constexpr int kOcS2MinC = 64;
-bool oc_s2_applies(const ConvDesc& d) {
-  const int mode = oc_mode().load();
-  if (mode == 0 || d.pad != 0 || !oc_tiles_fit(d.OH, d.OW)) return false;
-  return mode == 2 || d.C >= kOcS2MinC;
-}
+bool oc_s2_applies(const ConvDesc& d) { return oc_mode().load() != 0 && d.pad == 0 && oc_tiles_fit(d.OH, d.OW); }
 // out (N, OUTC, OH, OW) from xp and w (flip as in conv3x3_bordered): stride 1, xp from bordered()
 // for an OH x OW output; stride 2, xp the input of a pad-0 convolution (planes IH x IW).
 void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, int flip, cl_mem out, int stride = 1,
@@ -407,7 +408,7 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
   }
   if (!is_direct_3x3(d)) return false;
   if (conv3x3_winograd(d.N, d.C, d.O, d.OH, d.OW, x, d.H, d.W, d.pad, w, 0, y)) return true;
-  if (oc_applies(d.N, d.OH, d.OW)) {
+  if (oc_applies(d.N, d.C, d.OH, d.OW)) {
     BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
     conv3x3_oc(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
     return true;
@@ -428,7 +429,7 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
   // The adjoint of a 3x3 stride-1 convolution with pad p is the 3x3 convolution of gy bordered
   // by 2 - p zeros, with the weight transposed (c <-> o) and flipped; its output is H x W.
   if (conv3x3_winograd(d.N, d.O, d.C, d.H, d.W, gy, d.OH, d.OW, 2 - d.pad, w, 1, gx)) return true;
-  if (oc_applies(d.N, d.H, d.W)) {
+  if (oc_applies(d.N, d.O, d.H, d.W)) {
     BufferPtr gp = bordered(d.N * d.O, d.OH, d.OW, 2 - d.pad, d.H, d.W, gy);
     conv3x3_oc(d.N, d.O, d.C, d.H, d.W, gp->mem(), w, 1, gx);
     return true;

@@ -393,7 +393,7 @@ std::vector<ConvCase> conv_cases() {
       // a partial block of out channels, tiles of two rows (W = 4), pad 0
       {2, 16, 40, 8, 8},   {1, 33, 17, 16, 16}, {3, 5, 64, 4, 4}, {1, 48, 32, 2, 8}, {2, 7, 9, 10, 10, 0},
       {1, 64, 64, 8, 8},
-      // ... and at stride 2 with pad 0, x read in place (>= 64 in channels by default)
+      // ... and at stride 2 with pad 0, x read in place
       {2, 64, 40, 17, 17, 0, 2}, {1, 64, 32, 9, 9, 0, 2}, {1, 70, 33, 33, 65, 0, 2},
   };
 }
@@ -402,21 +402,22 @@ std::vector<ConvCase> conv_cases() {
 
 TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   std::mt19937 g(77);
-  // Winograd (stride 1, even sizes) where it is faster (the default), everywhere it applies, never;
-  // without it, the stride-1 direct kernels also from the bordered copy only (rows mode 0), and
-  // the out-channel-vectorised kernel on every small image and stride-2 input it takes (oc mode 2)
+  // The default choice of kernels; Winograd (stride 1, even sizes) everywhere it applies; the
+  // direct kernels only (oc mode 0), reading rows in place where they can or from the bordered
+  // copy only (rows mode 0); the out-channel-vectorised kernel everywhere it applies (oc mode 2)
   struct Modes {
     int wino, rows, oc;
   };
-  for (Modes m : {Modes{1, 1, 1}, Modes{2, 1, 1}, Modes{0, 1, 1}, Modes{0, 0, 1}, Modes{0, 1, 2}}) {
+  for (Modes m : {Modes{1, 1, 1}, Modes{2, 1, 1}, Modes{0, 1, 0}, Modes{0, 0, 0}, Modes{0, 1, 2}}) {
     const int was = detail::set_conv_winograd(m.wino), was_rows = detail::set_conv_rows(m.rows),
               was_oc = detail::set_conv_oc(m.oc);
     const bool default_modes = m.wino == 1 && m.rows == 1 && m.oc == 1;
     for (const ConvCase& c : conv_cases())
       for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
-        // not affected: stride 2 except its forward in oc mode 2; the weight gradient in rows mode 0 / oc mode 2
-        if (!default_modes && c.stride != 1 && !(m.oc == 2 && p == Pass::Fwd)) continue;
-        if ((m.rows == 0 || m.oc == 2) && p == Pass::BwdWeight) continue;
+        // not affected: the weight gradient outside the default and Winograd modes; stride 2 in
+        // Winograd mode; its input gradient (GEMM) outside the default
+        if (m.wino == 0 && p == Pass::BwdWeight) continue;
+        if (c.stride != 1 && (m.wino == 2 || (!default_modes && p == Pass::BwdData))) continue;
         INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
                    << " stride=" << c.stride << " pass=" << int(p) << " modes winograd " << m.wino << " rows "
                    << m.rows << " oc " << m.oc);
