@@ -393,7 +393,8 @@ std::vector<ConvCase> conv_cases() {
       // a partial block of out channels, tiles of two rows (W = 4), pad 0
       {2, 16, 40, 8, 8},   {1, 33, 17, 16, 16}, {3, 5, 64, 4, 4}, {1, 48, 32, 2, 8}, {2, 7, 9, 10, 10, 0},
       {1, 64, 64, 8, 8},
-      // ... and at stride 2 with pad 0, x read in place
+      // ... and at stride 2 with pad 0, x read in place (and the input gradient, gy bordered; by
+      // default up to 64 in channels)
       {2, 64, 40, 17, 17, 0, 2}, {1, 64, 32, 9, 9, 0, 2}, {1, 70, 33, 33, 65, 0, 2},
   };
 }
@@ -411,13 +412,12 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   for (Modes m : {Modes{1, 1, 1}, Modes{2, 1, 1}, Modes{0, 1, 0}, Modes{0, 0, 0}, Modes{0, 1, 2}}) {
     const int was = detail::set_conv_winograd(m.wino), was_rows = detail::set_conv_rows(m.rows),
               was_oc = detail::set_conv_oc(m.oc);
-    const bool default_modes = m.wino == 1 && m.rows == 1 && m.oc == 1;
     for (const ConvCase& c : conv_cases())
       for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
         // not affected: the weight gradient outside the default and Winograd modes; stride 2 in
-        // Winograd mode; its input gradient (GEMM) outside the default
+        // Winograd mode
         if (m.wino == 0 && p == Pass::BwdWeight) continue;
-        if (c.stride != 1 && (m.wino == 2 || (!default_modes && p == Pass::BwdData))) continue;
+        if (c.stride != 1 && m.wino == 2) continue;
         INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
                    << " stride=" << c.stride << " pass=" << int(p) << " modes winograd " << m.wino << " rows "
                    << m.rows << " oc " << m.oc);
