@@ -13,7 +13,8 @@
 //        convolution itself (SW = its width); output pixel (oy, ox) reads from S*oy, S*ox on,
 //   wp:  weights packed by pack_w_oc, wp[ob][ci][t][j] = wt(ob*16VN + j, ci, t) (0 past OUTC),
 //   y:   (N, OUTC, OH, W).
-// Builds: -DRP -DVN -DW (output width) -DS (stride) -DSW, so every pixel offset is a constant.
+// Builds: -DRP -DVN -DW (output width) -DS (stride) -DSW, so every pixel offset is a constant
+// (a build per layer width; SW as an argument measured 6-9 % slower at c512 8^2).
 #ifndef RP
 #define RP 8
 #endif
@@ -205,7 +206,8 @@ void conv3x3t_s2_oc(int C, int O, int IH, int IW, int XS, __global const float* 
       wq += 9 * OBW;
     }
   }
-  // one run of up to RP pixels per out channel
+  // one run of up to RP pixels per out channel (as in conv3x3_oc; one macro for both stores
+  // compiled this kernel slower: c64 -> 128 129^2 159-189 vs 199-212 GFLOP/s)
   __global float* gn = gx + ((long)n * C * IH + iy) * IW + ix0;
   const int rn = min(RP, IW - ix0);
 #pragma unroll
