@@ -192,21 +192,28 @@ void bench_layout() {
 }
 
 // ---------------------------------------------------------------- FMA peak
-// The device's float FMA ceiling: 12 independent float16 FMA chains per work-item (no memory
-// traffic), one work-item per compute unit and 64 in all. Printed with ref=none: it is the
-// roof every GEMM / convolution number here (ours and OpenBLAS's) sits under.
+// The device's float FMA ceiling: 12 independent FMA chains of V-float vectors per work-item (no
+// memory traffic; V = Runtime::simd, 16 or 8, so the chains fit the vector registers), one
+// work-item per compute unit and 64 in all. Printed with ref=none: it is the roof every GEMM /
+// convolution number here (ours and OpenBLAS's) sits under.
 const char* kPeakSrc = R"CL(
+#define VEC_(n) float##n
+#define VEC(n) VEC_(n)
+#define LOAD_(n) vload##n
+#define LOAD(n) LOAD_(n)
+#define STORE_(n) vstore##n
+#define STORE(n) STORE_(n)
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void fma_peak(__global float* x, int n) {
-  float16 b = vload16(0, x), c = b * 0.5f;
-  float16 a0 = b + 1, a1 = b + 2, a2 = b + 3, a3 = b + 4, a4 = b + 5, a5 = b + 6;
-  float16 a6 = b + 7, a7 = b + 8, a8 = b + 9, a9 = b + 10, a10 = b + 11, a11 = b + 12;
+  VEC(V) b = LOAD(V)(0, x), c = b * 0.5f;
+  VEC(V) a0 = b + 1, a1 = b + 2, a2 = b + 3, a3 = b + 4, a4 = b + 5, a5 = b + 6;
+  VEC(V) a6 = b + 7, a7 = b + 8, a8 = b + 9, a9 = b + 10, a10 = b + 11, a11 = b + 12;
   for (int k = 0; k < n; ++k) {
     a0 = fma(b, c, a0); a1 = fma(b, c, a1); a2 = fma(b, c, a2); a3 = fma(b, c, a3);
     a4 = fma(b, c, a4); a5 = fma(b, c, a5); a6 = fma(b, c, a6); a7 = fma(b, c, a7);
     a8 = fma(b, c, a8); a9 = fma(b, c, a9); a10 = fma(b, c, a10); a11 = fma(b, c, a11);
   }
-  vstore16(a0 + a1 + a2 + a3 + a4 + a5 + a6 + a7 + a8 + a9 + a10 + a11, 1 + get_global_id(0), x);
+  STORE(V)(a0 + a1 + a2 + a3 + a4 + a5 + a6 + a7 + a8 + a9 + a10 + a11, 1 + get_global_id(0), x);
 }
 )CL";
 
@@ -217,7 +224,9 @@ void bench_peak() {
   cl_program prog = clCreateProgramWithSource(rt.context(), 1, &kPeakSrc, nullptr, &err);
   cl_check(err, "clCreateProgramWithSource");
   cl_device_id dev = rt.device();
-  cl_check(clBuildProgram(prog, 1, &dev, "", nullptr, nullptr), "clBuildProgram(fma_peak)");
+  const int V = rt.simd();
+  const std::string opts = "-DV=" + std::to_string(V);
+  cl_check(clBuildProgram(prog, 1, &dev, opts.c_str(), nullptr, nullptr), "clBuildProgram(fma_peak)");
   cl_kernel k = clCreateKernel(prog, "fma_peak", &err);
   cl_check(err, "clCreateKernel(fma_peak)");
   const size_t items = 64;
@@ -233,7 +242,7 @@ void bench_peak() {
                  "clEnqueueNDRangeKernel(fma_peak)");
       },
       dev_sync);
-  report("fma_peak", double(items) * n * 12 * 16 * 2 / t * 1e-9, 0);
+  report("fma_peak", double(items) * n * 12 * V * 2 / t * 1e-9, 0);
   clReleaseKernel(k);
   clReleaseProgram(prog);
 }

@@ -17,13 +17,23 @@
 namespace semm {
 
 namespace {
-constexpr int kRO = 8;                         // out channels per work-item (forward / backward data)
-// stride 2: 6 (the -DS2 loop spilled accumulators to the stack at 8; c32 -> 64 at 257^2: 128 vs
-// 97 GFLOP/s, c128 -> 256 at 65^2: 212 vs 172; 4, 5 and 7 were slower than 6, and so was 8
-// with packed weights)
-constexpr int kRO_S2 = 6;
-constexpr int kVN = 2;                         // float16 vectors per work-item along the row
-constexpr int kSEG = 16 * kVN;                 // output positions per work-item
+// Register blocks of the CPU kernels, per vector width (Runtime::simd). At 16 floats (32 zmm
+// registers): the direct kernel takes 8 out channels x 2 float16 vectors of positions; stride 2
+// takes 6 (the -DS2 loop spilled accumulators to the stack at 8; c32 -> 64 at 257^2: 128 vs 97
+// GFLOP/s, c128 -> 256 at 65^2: 212 vs 172; 4, 5 and 7 were slower than 6, and so was 8 with
+// packed weights). At 8 floats a float16 takes two of the 16 ymm registers, so every block is
+// halved or smaller (see kShape8).
+struct Shape {
+  int ro, ro_s2, vn;   // direct kernel: out channels (stride 1, stride 2) x vn float16 vectors
+  int oc_rp, oc_vn;    // out-channel kernel: pixels x oc_vn float16 vectors of out channels
+  int wino_ro, wino_vt;  // Winograd GEMM block: out channels x vectors of 16 tiles
+  bool bwd_w_direct;   // weight gradient on the direct kernel (else im2col + GEMM)
+  bool rows;           // conv3x3_rows (rows read in place) where rows_in_place allows
+  int seg() const { return 16 * vn; }  // output positions per direct work-item
+};
+constexpr Shape kShape16{8, 6, 2, 8, 2, 6, 4, true, true};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 6, 1, false, false};
+const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
 constexpr int kRW = 3;                         // out channels per backward-weight work-item
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
 // Backward weight: pixel chunks whose gy and x rows (all channels) take this many bytes, and at
@@ -42,8 +52,6 @@ constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in ch
 // c32 256^2 157-191 vs 222 (too little work per transformed tile), 4x4 images 29 vs 92 (lanes).
 // Blocks of 6 out channels x 4 vectors of tiles beat 12 x 2 at batch 18 (alternating runs: c128
 // 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 were in between.
-constexpr int kWinoRO = 6;        // out channels per GEMM block
-constexpr int kWinoVT = 4;        // vectors of 16 tiles per job
 constexpr int kWinoMinC = 64;
 constexpr int kWinoMinTW = 16;
 // ... and over this many output pixels (N x H x W): below it the weight transform and the few
@@ -63,20 +71,24 @@ constexpr int kWinoGradMinC = 256;
 constexpr long kWinoGradMinPixels = 1024;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
+// Build options, made once per shape (every launch looks its kernels up by them).
 const std::string& options() {
-  static const std::string o = "-DRO=" + std::to_string(kRO) + " -DVN=" + std::to_string(kVN);
-  return o;
+  static const std::string o16 = "-DRO=" + std::to_string(kShape16.ro) + " -DVN=" + std::to_string(kShape16.vn);
+  static const std::string o8 = "-DRO=" + std::to_string(kShape8.ro) + " -DVN=" + std::to_string(kShape8.vn);
+  return &shape() == &kShape8 ? o8 : o16;
 }
 // Stride-2 build of cl/conv_direct_cpu.cl: forward / backward weight on phase-split inputs
 // (its own out-channel block kRO_S2).
 const std::string& options_s2() {
-  static const std::string o = "-DRO=" + std::to_string(kRO_S2) + " -DVN=" + std::to_string(kVN) + " -DS2";
-  return o;
+  static const std::string o16 = "-DRO=" + std::to_string(kShape16.ro_s2) + " -DVN=" + std::to_string(kShape16.vn) + " -DS2";
+  static const std::string o8 = "-DRO=" + std::to_string(kShape8.ro_s2) + " -DVN=" + std::to_string(kShape8.vn) + " -DS2";
+  return &shape() == &kShape8 ? o8 : o16;
 }
 
 const std::string& options_wino() {
-  static const std::string o = "-DRO=" + std::to_string(kWinoRO) + " -DVT=" + std::to_string(kWinoVT);
-  return o;
+  static const std::string o16 = "-DRO=" + std::to_string(kShape16.wino_ro) + " -DVT=" + std::to_string(kShape16.wino_vt);
+  static const std::string o8 = "-DRO=" + std::to_string(kShape8.wino_ro) + " -DVT=" + std::to_string(kShape8.wino_vt);
+  return &shape() == &kShape8 ? o8 : o16;
 }
 // 0: direct kernel only (SEMM_WINOGRAD=0), 1: Winograd where it is faster (default), 2: wherever
 // it applies (even output sizes; SEMM_WINOGRAD=all, for tests).
@@ -125,7 +137,7 @@ bool is_direct_3x3(const ConvDesc& d, int stride = 1) {
 }
 // Stride 2: phase stride of the phase-split copy for an OH x OW output ((OH+1) x (OW+1) per
 // phase plus slack for the over-reads), and the copy itself (4 phases per plane).
-int phase_plane(int OH, int OW) { return int(round_up(size_t(OH + 1) * (OW + 1) + kSEG + 16, 16)); }
+int phase_plane(int OH, int OW) { return int(round_up(size_t(OH + 1) * (OW + 1) + shape().seg() + 16, 16)); }
 BufferPtr phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src) {
   auto& rt = Runtime::get();
   const int PQ = phase_plane(OH, OW);
@@ -137,7 +149,7 @@ BufferPtr phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem 
 
 // Plane stride of the zero-bordered copy for an H x W output: (H+2) x (W+2) plus slack for the
 // over-reads of the last segment / pixel vector (see the .cl).
-int padded_plane(int H, int W) { return int(round_up(size_t(H + 2) * (W + 2) + kSEG + 16, 16)); }
+int padded_plane(int H, int W) { return int(round_up(size_t(H + 2) * (W + 2) + shape().seg() + 16, 16)); }
 
 // Zero-bordered copy for an OH x OW output: planes of src (SH x SW) placed at row / column
 // `off` of (OH+2) x (OW+2) planes (stride padded_plane). off = 1: a "same" input; off = 0: an
@@ -152,7 +164,7 @@ BufferPtr bordered(int planes, int SH, int SW, int off, int OH, int OW, cl_mem s
 }
 
 // Whether conv3x3_bordered reads a stride-1 input (C planes of SH x SW) in place (rows_pad):
-// whole row segments (W a multiple of kSEG), so every read stays inside its row (kernel
+// whole row segments (W a multiple of shape().seg()), so every read stays inside its row (kernel
 // conv3x3_rows), and planes whose stride spreads them over the L2 sets. A work-item reads
 // the same rows of all C planes; at a stride of 128 KiB (2 MiB L2 / 16 ways) or a multiple they
 // all fall in one set and miss: c32 256^2 batch 4 in place 215 vs 232 GFLOP/s from the copy,
@@ -160,12 +172,12 @@ BufferPtr bordered(int planes, int SH, int SW, int off, int OH, int OW, cl_mem s
 // (At most 8 planes per set position: c128 64^2 has 16 and stays with the copy.)
 constexpr size_t kL2SetPeriod = size_t(128) << 10;
 bool rows_in_place(int C, int SH, int SW, int W) {
-  if (W < kSEG || W % kSEG || !rows_mode().load()) return false;
+  if (!shape().rows || W < shape().seg() || W % shape().seg() || !rows_mode().load()) return false;
   const size_t positions = kL2SetPeriod / std::gcd(size_t(SH) * SW * sizeof(float), kL2SetPeriod);
   return size_t(C) <= 8 * positions;
 }
 
-// Out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of kOcRP pixels x 16*kOcVN out
+// Out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of shape().oc_rp pixels x 16*shape().oc_vn out
 // channels, for stride-1 forward / backward data on images of at most kOcMaxW wide (the direct
 // kernel's flattened 16-pixel vectors leave a third of the lanes idle at 8 x 8) or with at most
 // kOcMaxInC in channels (where it beats the direct kernel), from kOcMinPixels output pixels
@@ -184,7 +196,7 @@ bool rows_in_place(int C, int SH, int SW, int W) {
 //   c512 4^2 batch 1 (16 pixels) forward 120 -> 57-78, so it stays direct. 8 x 48 tiles (VN 3)
 //   were slower (c512 8^2: 57 vs 43 ms for the same launches). Training (bench_train, 3
 //   alternations with SEMM_CONV_OC=0): 7.29-7.46 vs 7.67-7.92 s per iteration.
-constexpr int kOcRP = 8, kOcVN = 2, kOcMaxW = 16, kOcMaxInC = 64;
+constexpr int kOcMaxW = 16, kOcMaxInC = 64;
 constexpr long kOcMinPixels = 64;
 // SEMM_CONV_OC=0: never (A/B runs); =all: wherever the shape allows (tests).
 std::atomic<int>& oc_mode() {
@@ -194,8 +206,8 @@ std::atomic<int>& oc_mode() {
   }()};
   return mode;
 }
-// Tiles of kOcRP output pixels fit an OH x OW output (within a row, or whole rows).
-bool oc_tiles_fit(int OH, int OW) { return (OW % kOcRP == 0 || kOcRP % OW == 0) && (OH * OW) % kOcRP == 0; }
+// Tiles of shape().oc_rp output pixels fit an OH x OW output (within a row, or whole rows).
+bool oc_tiles_fit(int OH, int OW) { return (OW % shape().oc_rp == 0 || shape().oc_rp % OW == 0) && (OH * OW) % shape().oc_rp == 0; }
 bool oc_applies(int N, int INC, int H, int W) {
   const int mode = oc_mode().load();
   if (mode == 0 || !oc_tiles_fit(H, W)) return false;
@@ -208,16 +220,16 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
                 int IH = 0, int IW = 0) {
   auto& rt = Runtime::get();
   const int SW = stride == 1 ? OW + 2 : IW, XS = stride == 1 ? padded_plane(OH, OW) : IH * IW;
-  const std::string opts = "-DRP=" + std::to_string(kOcRP) + " -DVN=" + std::to_string(kOcVN) + " -DW=" +
+  const std::string opts = "-DRP=" + std::to_string(shape().oc_rp) + " -DVN=" + std::to_string(shape().oc_vn) + " -DW=" +
                            std::to_string(OW) + " -DS=" + std::to_string(stride) + " -DSW=" + std::to_string(SW);
-  const int OB = int(cdiv(size_t(OUTC), 16 * kOcVN));
-  BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * kOcVN * sizeof(float));
+  const int OB = int(cdiv(size_t(OUTC), 16 * shape().oc_vn));
+  BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * shape().oc_vn * sizeof(float));
   // work-items (16 k's of the forward weight, ob) or (ob, in channel of the transposed one)
   const size_t kb = cdiv(size_t(INC) * 9, 16);
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
          {1, 1}, INC, OUTC, flip, w, wpk->mem());
   tag_conv(N, INC, OUTC, OH, OW, flip == 1 ? " bwd_data" : stride == 2 ? " s2" : "");
-  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(OH) * OW / kOcRP, size_t(OB), size_t(N)}, {1, 1, 1},
+  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(OH) * OW / shape().oc_rp, size_t(OB), size_t(N)}, {1, 1, 1},
          INC, OUTC, OH, XS, xp, wpk->mem(), out);
 }
 
@@ -235,12 +247,12 @@ void conv3x3t_s2_oc(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   auto& rt = Runtime::get();
   BufferPtr gyb = bordered(d.N * d.O, d.OH, d.OW, 1, d.OH, d.OW, gy);
   const std::string opts =
-      "-DRP=" + std::to_string(kOcRP) + " -DVN=" + std::to_string(kOcVN) + " -DSW=" + std::to_string(d.OW + 2);
-  const int CB = int(cdiv(size_t(d.C), 16 * kOcVN));
-  BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * kOcVN * sizeof(float));
+      "-DRP=" + std::to_string(shape().oc_rp) + " -DVN=" + std::to_string(shape().oc_vn) + " -DSW=" + std::to_string(d.OW + 2);
+  const int CB = int(cdiv(size_t(d.C), 16 * shape().oc_vn));
+  BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * shape().oc_vn * sizeof(float));
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {size_t(CB), size_t(d.O)}, {1, 1}, d.O, d.C, 1, w, wpk->mem());
   tag_conv(d.N, d.O, d.C, d.H, d.W, " bwd_data s2");
-  launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts), {size_t(d.H) * cdiv(size_t(d.W), kOcRP), size_t(CB), size_t(d.N)},
+  launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts), {size_t(d.H) * cdiv(size_t(d.W), shape().oc_rp), size_t(CB), size_t(d.N)},
          {1, 1, 1}, d.C, d.O, d.H, d.W, padded_plane(d.OH, d.OW), gyb->mem(), wpk->mem(), gx);
 }
 
@@ -256,15 +268,15 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   cl_kernel kcv = rt.kernel("conv_direct_cpu", rows_pad >= 0 ? "conv3x3_rows" : "conv3x3", opts);
   const int Wp = W + wpad;
   if (XS == 0) XS = padded_plane(H, W);
-  const int ro = wpad == 1 ? kRO_S2 : kRO;
+  const int ro = wpad == 1 ? shape().ro_s2 : shape().ro;
   const int OB = int(cdiv(size_t(OUTC), ro));
   // Segments along rows (whole-vector stores) unless the row tails waste more lanes than the
   // discarded border columns of flattened segments (e.g. W = 33: 52 % vs 95 % useful).
-  const int nsegrow = int(cdiv(size_t(W), kSEG));
-  const double row_use = double(W) / double(nsegrow * kSEG);
-  const double flat_use = double(H) * W / double(round_up(size_t(H) * Wp, kSEG));
-  const int rowmode = rows_pad >= 0 || (W >= kSEG && row_use >= flat_use);
-  const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, kSEG);
+  const int nsegrow = int(cdiv(size_t(W), shape().seg()));
+  const double row_use = double(W) / double(nsegrow * shape().seg());
+  const double flat_use = double(H) * W / double(round_up(size_t(H) * Wp, shape().seg()));
+  const int rowmode = rows_pad >= 0 || (W >= shape().seg() && row_use >= flat_use);
+  const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, shape().seg());
   // Out-channel blocks in groups whose weights fit the L2 budget: a group's weights stay in cache
   // while the input streams through once (the out-channel block is the fastest id).
   const size_t block_bytes = size_t(ro) * INC * 9 * sizeof(float);
@@ -315,17 +327,17 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   const double flat_use = double(TH) * TW / double(round_up(size_t(TH) * TWp, 16));
   const int rowmode = TW >= 16 && row_use >= flat_use;
   const size_t nvec = rowmode ? size_t(TH) * nvr : cdiv(size_t(TH) * TWp, 16);
-  const int nblk = int(cdiv(nvec, kWinoVT));
-  const int OBN = int(cdiv(size_t(OUTC), kWinoRO));
+  const int nblk = int(cdiv(nvec, shape().wino_vt));
+  const int OBN = int(cdiv(size_t(OUTC), shape().wino_ro));
   // Few jobs (small images): split the out-channel blocks too, while each keeps >= 4 of them.
   int nobg = 1;
   while (size_t(N) * nblk * nobg < kWinoItems && OBN / (2 * nobg) >= 4) nobg *= 2;
   const size_t jobs = size_t(N) * nblk * nobg, items = std::min(jobs, kWinoItems);
-  const int TB = 16 * kWinoVT;
-  BufferPtr up = rt.alloc(size_t(16) * OBN * INC * kWinoRO * sizeof(float));
+  const int TB = 16 * shape().wino_vt;
+  BufferPtr up = rt.alloc(size_t(16) * OBN * INC * shape().wino_ro * sizeof(float));
   launch(rt.kernel("conv_wino_cpu", "wino_weights", options_wino()), {size_t(OBN), size_t(INC)}, {1, 1}, INC, OUTC,
          OBN, flip, w, up->mem());
-  BufferPtr scratch = rt.alloc(items * size_t(16) * (size_t(INC) + kWinoRO) * TB * sizeof(float));
+  BufferPtr scratch = rt.alloc(items * size_t(16) * (size_t(INC) + shape().wino_ro) * TB * sizeof(float));
   tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data (Winograd)" : " (Winograd)");
   launch(rt.kernel("conv_wino_cpu", "wino_fwd", options_wino()), {items}, {1}, INC, OUTC, TH, TW, PQ, nblk, int(jobs),
          OBN, rowmode, nvr, nobg, xq->mem(), up->mem(), scratch->mem(), out);
@@ -473,13 +485,14 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
   if (is_direct_3x3(d, 2)) {
     // small planes: too few pixels for the pixel-vectorised kernel; im2col + split-K GEMM is faster
-    if (d.OH * d.OW <= kSmallPlane) return false;
+    if (d.OH * d.OW <= kSmallPlane || !shape().bwd_w_direct) return false;
     BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
     conv3x3_weight_grad(d, xp->mem(), 4 * phase_plane(d.OH, d.OW), 1, options_s2(), gy, gw);
     return true;
   }
   if (!is_direct_3x3(d)) return false;
   if (conv3x3_winograd_weight_grad(d, x, gy, gw)) return true;
+  if (!shape().bwd_w_direct) return false;
   auto& rt = Runtime::get();
   if (d.OH * d.OW <= kSmallPlane && d.pad == 1) {  // (im2col_t builds "same" columns only)
     // Small planes: too few pixels per image for the pixel-vectorised kernel, so run one GEMM

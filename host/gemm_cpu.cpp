@@ -35,12 +35,17 @@ struct Tile {
 };
 constexpr Tile kTile12{12, 2, 32};
 constexpr Tile kTile8{8, 3, 48};
+// 8-float devices (16 ymm registers, Runtime::simd): 6 x 16, 12 accumulators plus 2 B vectors and
+// a broadcast, BLIS's Haswell shape. 12 x 32 spills there (48 registers): 1024^3 53 -> 116
+// GFLOP/s, m128 n16384 k1152 48 -> 83 (2-core Zen 3, AVX2).
+constexpr Tile kTile6{6, 1, 16};
 constexpr double kTile8Speed = 0.9;  // 8 x 48 relative to 12 x 32 on unpadded work (bench_kernels)
 constexpr int kPK = 256;       // k rows per packing work-item, one block (PK)
 constexpr int kPR = 8;         // k rows per packing work-item, all blocks (PR)
-constexpr int kMaxKC = 4608;   // a 32-column B panel (kMaxKC x 32 floats) is 576 KiB
+constexpr int kMaxKC = 4608;   // a 32-column B panel (kMaxKC x 32 floats) is 576 KiB (of a 2 MiB L2)
 constexpr int kMinKC = 512;
-constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept hot per core
+constexpr size_t kL2Ref = size_t(2) << 20;          // the L2 the constants here were tuned on
+constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept hot per core (of kL2Ref)
 constexpr size_t kFusedMinPanels = 16;              // fused packing needs this many (panel, batch) items
 constexpr int kFusedPanels = 4;                     // panels per fused work-item when there are many
 constexpr size_t kFusedBpBudget = size_t(8) << 20;  // bytes of B panels per fused launch
@@ -52,19 +57,21 @@ constexpr int kSplitMax = 16;
 
 // the build options of a tile, made once (every GEMM call looks its kernels up by them)
 const std::string& options(const Tile& t) {
-  static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3";
-  return t.rm == kTile8.rm ? o8 : o12;
+  static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3", o6 = "-DRM=6 -DVN=1";
+  return t.rm == 6 ? o6 : t.rm == kTile8.rm ? o8 : o12;
 }
 static_assert(kTile12.rm == 12 && kTile12.vn == 2 && kTile8.rm == 8 && kTile8.vn == 3, "options() spells the tiles");
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 
-// The tile with the least padded work per unit of speed; SEMM_GEMM_TILE=12 or 8 forces one (A/B runs).
+// 16-float devices: the tile with the least padded work per unit of speed; 8-float devices: 6 x 16.
+// SEMM_GEMM_TILE=12, 8 or 6 forces one (A/B runs).
 const Tile& pick_tile(int M, int N) {
   static const int forced = [] {
     const char* e = std::getenv("SEMM_GEMM_TILE");
     return e ? std::atoi(e) : 0;
   }();
   if (forced == 12 || forced == 8) return forced == 8 ? kTile8 : kTile12;
+  if (forced == 6 || Runtime::get().simd() == 8) return kTile6;
   auto padded = [&](const Tile& t) { return double(cdiv(size_t(M), t.rm) * t.rm) * double(cdiv(size_t(N), t.nb) * t.nb); };
   return padded(kTile8) < kTile8Speed * padded(kTile12) ? kTile8 : kTile12;
 }
@@ -109,13 +116,17 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   const int pcount = fused && nblocks_all * size_t(d.batch) >= 4 * kFusedMinPanels * kFusedPanels ? kFusedPanels : 1;
 
   // K chunking: equal chunks of at most kc_max.
+  // The A budget and the longest panel scale with this core's L2.
+  static const double l2s = std::getenv("SEMM_GEMM_L2S") ? std::atof(std::getenv("SEMM_GEMM_L2S")) : double(rt.l2_bytes()) / double(kL2Ref);
+  const size_t a_budget = size_t(double(kL2Budget) * l2s);
   const size_t a_row_bytes = size_t(mblocks) * rm * sizeof(float);
-  const int kc_max = int(std::min<size_t>(kMaxKC * size_t(32) / nb, std::max<size_t>(kMinKC, kL2Budget / a_row_bytes)));
+  const int kc_cap = std::max(kMinKC, int(double(kMaxKC) * 32 / nb * l2s));
+  const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(kMinKC, a_budget / a_row_bytes)));
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
   // Row-block groups whose packed A fits the budget, of even size.
   const int group_max =
-      std::max(1, int(std::min<size_t>(size_t(mblocks), kL2Budget / (size_t(rm) * std::max(kc_even, 1) * 4))));
+      std::max(1, int(std::min<size_t>(size_t(mblocks), a_budget / (size_t(rm) * std::max(kc_even, 1) * 4))));
   const int ngroups = int(cdiv(size_t(mblocks), size_t(group_max)));
   const int group = int(cdiv(size_t(mblocks), size_t(ngroups)));
 
@@ -172,7 +183,8 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
 // and too many sequential K chunks. K is cut into S equal ranges run as one batched GEMM into
 // partial products (the remainder is added to the first), then summed in a fixed order.
 bool gemm_cpu_split_k(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
-  const size_t tiles = cdiv(size_t(d.M), kTile12.rm) * cdiv(size_t(d.N), kTile12.nb);
+  const Tile& t = Runtime::get().simd() == 8 ? kTile6 : kTile12;
+  const size_t tiles = cdiv(size_t(d.M), t.rm) * cdiv(size_t(d.N), t.nb);
   if (d.batch != 1 || d.K < 2 * kSplitMinK || tiles >= kSplitMaxTiles) return false;
   const int S = int(std::min<size_t>({size_t(kSplitMax), size_t(d.K / kSplitMinK), cdiv(kSplitItems, tiles)}));
   if (S < 2) return false;
@@ -192,7 +204,7 @@ bool gemm_cpu_split_k(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
     r.offB = d.offB + long(S) * (d.tb ? ks : long(ks) * d.ldb);
     gemm_cpu_impl(r, A, B, part->mem(), 0);
   }
-  launch(rt.kernel("gemm_cpu", "sum_partials", options(kTile12)), {size_t(d.M), cdiv(size_t(d.N), 16)}, {1, 1}, d.M, d.N, S,
+  launch(rt.kernel("gemm_cpu", "sum_partials", options(t)), {size_t(d.M), cdiv(size_t(d.N), 16)}, {1, 1}, d.M, d.N, S,
          part->mem(), d.beta, C, d.offC, d.ldc);
   return true;
 }

@@ -128,6 +128,10 @@ static DeviceInfo query(cl_platform_id p, cl_device_id d, int pi, int di) {
   cl_uint cu = 0;
   cl_check(clGetDeviceInfo(d, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof(cu), &cu, nullptr), "clGetDeviceInfo");
   info.compute_units = int(cu);
+  cl_uint nf = 0;
+  cl_check(clGetDeviceInfo(d, CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof(nf), &nf, nullptr),
+           "clGetDeviceInfo(CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT)");
+  info.native_floats = int(nf);
   return info;
 }
 
@@ -145,7 +149,7 @@ std::string describe(const DeviceInfo& d) {
   std::ostringstream s;
   s << d.platform << ":" << d.device << "  " << d.name << "  [" << (d.is_gpu ? "GPU" : d.is_cpu ? "CPU" : "other")
     << ", " << d.platform_name << ", driver " << d.driver_version << ", " << d.compute_units << " CU, "
-    << (d.global_mem >> 20) << " MiB]";
+    << (d.global_mem >> 20) << " MiB, " << d.native_floats << "-float vectors]";
   return s.str();
 }
 
@@ -232,11 +236,22 @@ Runtime::Runtime(const std::string& spec) {
     else if (v == "gpu") flavor_ = KernelFlavor::Gpu;
     else if (!v.empty()) throw std::runtime_error("SEMM_KERNELS must be 'cpu' or 'gpu', got '" + std::string(k) + "'");
   }
+  simd_ = info_.native_floats >= 16 ? 16 : 8;
+  if (const char* e = std::getenv("SEMM_SIMD")) {
+    const std::string v = e;
+    if (v == "8" || v == "16") simd_ = std::stoi(v);
+    else if (!v.empty()) throw std::runtime_error("SEMM_SIMD must be '8' or '16', got '" + v + "'");
+  }
+  if (info_.is_cpu) {
+    const long l2 = sysconf(_SC_LEVEL2_CACHE_SIZE);
+    if (l2 >= (64 << 10)) l2_bytes_ = size_t(l2);
+  }
   const char* quiet = std::getenv("SEMM_QUIET");
   verbose_ = !(quiet && *quiet && std::string(quiet) != "0");
   if (verbose_)
-    std::fprintf(stderr, "semm: OpenCL device %s, %s kernels\n", describe(info_).c_str(),
-                 flavor_ == KernelFlavor::Cpu ? "cpu-shaped" : "gpu-shaped");
+    std::fprintf(stderr, "semm: OpenCL device %s, %s kernels%s\n", describe(info_).c_str(),
+                 flavor_ == KernelFlavor::Cpu ? "cpu-shaped" : "gpu-shaped",
+                 flavor_ == KernelFlavor::Cpu ? (simd_ == 16 ? " (16-float tiles)" : " (8-float tiles)") : "");
 }
 
 Runtime::~Runtime() {

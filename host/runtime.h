@@ -38,6 +38,7 @@ struct DeviceInfo {
   bool is_gpu = false, is_cpu = false;
   size_t global_mem = 0, max_alloc = 0, max_work_group = 0;
   int compute_units = 0;
+  int native_floats = 0;  // CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT (PoCL: 16 with AVX-512, 8 with AVX2)
 };
 std::vector<DeviceInfo> list_devices();
 std::string describe(const DeviceInfo& d);
@@ -78,6 +79,14 @@ class Runtime {
   cl_command_queue queue() const { return queue_; }
   const DeviceInfo& info() const { return info_; }
   KernelFlavor flavor() const { return flavor_; }
+  // Vector width (floats) the CPU-shaped kernels' register blocks are sized for: 16 (32 zmm
+  // registers, AVX-512) or 8 (16 ymm registers, AVX2 and narrower). A float16 accumulator takes
+  // two registers at 8, so every tile is chosen per width. SEMM_SIMD=8|16 overrides (A/B runs,
+  // tests of the other width's builds).
+  int simd() const { return simd_; }
+  void set_simd(int floats) { simd_ = floats; }
+  // Bytes of one core's L2 cache on a CPU device (the host's, from sysconf), for cache blocking.
+  size_t l2_bytes() const { return l2_bytes_; }
   void set_flavor(KernelFlavor f) { flavor_ = f; }
   bool verbose() const { return verbose_; }
 
@@ -121,6 +130,8 @@ class Runtime {
   cl_command_queue queue_ = nullptr;
   DeviceInfo info_;
   KernelFlavor flavor_ = KernelFlavor::Cpu;
+  int simd_ = 16;
+  size_t l2_bytes_ = size_t(1) << 20;
   bool verbose_ = true;
   bool profiling_ = false;
   bool profile_shapes_ = false;

@@ -200,11 +200,22 @@ std::string name(const Case& c) {
 
 }  // namespace
 
+// The CPU kernels' register blocks differ per vector width (Runtime::simd): both sets of builds
+// run here whatever the device's own width.
+struct SimdScope {
+  int was = Runtime::get().simd();
+  explicit SimdScope(int floats) { Runtime::get().set_simd(floats); }
+  ~SimdScope() { Runtime::get().set_simd(was); }
+};
+
 TEST_CASE("gemm_cpu matches a double-precision reference") {
   std::mt19937 g(1234);
-  for (const Case& c : gemm_cases()) {
-    INFO(name(c));
-    CHECK(run_case(c, gemm_cpu, g) == 0);
+  for (int simd : {16, 8}) {
+    SimdScope scope(simd);
+    for (const Case& c : gemm_cases()) {
+      INFO(name(c) << " simd " << simd);
+      CHECK(run_case(c, gemm_cpu, g) == 0);
+    }
   }
 }
 
@@ -339,7 +350,9 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
           }
     BufferPtr dx = upload(hx), dgy = upload(hy), dgw = upload(std::vector<float>(nw, NAN));
     handled = conv2d_backward_weight_direct_cpu(d, dx->mem(), dgy->mem(), dgw->mem());
-    if (!handled && st == 2 && OH * OW <= 256) {  // declined by design: check the fallback it leaves to
+    // declined by design (small stride-2 planes; 8-float devices outside Winograd): check the
+    // fallback it leaves to
+    if (!handled && ((st == 2 && OH * OW <= 256) || Runtime::get().simd() == 8)) {
       conv2d_backward_weight_raw(d, dx->mem(), dgy->mem(), dgw->mem());
       handled = true;
     }
@@ -409,7 +422,10 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   struct Modes {
     int wino, rows, oc;
   };
+  for (int simd : {16, 8})
   for (Modes m : {Modes{1, 1, 1}, Modes{2, 1, 1}, Modes{0, 1, 0}, Modes{0, 0, 0}, Modes{0, 1, 2}}) {
+    if (simd == 8 && m.rows == 1 && m.wino == 0 && m.oc == 0) continue;  // (no rows in place at 8: same as {0, 0, 0})
+    SimdScope scope(simd);
     const int was = detail::set_conv_winograd(m.wino), was_rows = detail::set_conv_rows(m.rows),
               was_oc = detail::set_conv_oc(m.oc);
     for (const ConvCase& c : conv_cases())
@@ -420,7 +436,7 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
         if (c.stride != 1 && m.wino == 2) continue;
         INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
                    << " stride=" << c.stride << " pass=" << int(p) << " modes winograd " << m.wino << " rows "
-                   << m.rows << " oc " << m.oc);
+                   << m.rows << " oc " << m.oc << " simd " << simd);
         CHECK(run_conv_case(c, p, g) == 0);
       }
     detail::set_conv_winograd(was);
