@@ -415,6 +415,68 @@ void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch,
   }
 }
 
+// conv3x3_bwd_w for 8-float devices (16 ymm registers, where its 27 float16 accumulators would
+// spill): the same work-items, chunks and result, with the taps of one kernel row ky at a time in
+// RW x 3 float8 accumulators (9 registers, plus RW gy vectors and one x vector), the rows one
+// after another over the same pixel chunk (gy is then read three times, from cache).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void conv3x3_bwd_w8(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch, int pchunks, int cc,
+                    __global const float* xp, __global const float* gyp, __global float* part) {
+  const int obk = get_global_id(0), cb = get_global_id(1), chunk = get_global_id(2);
+  const int ng = chunk / pchunks, pc = chunk - ng * pchunks;
+  const int n0 = ng * ipc, n1 = min(N, n0 + ipc);
+  const int q0 = pc * pch, q1 = min(Lp, q0 + pch);
+  const int Wp = W + WPAD;
+#ifdef S2
+  const int PQ = XS / 4;
+#endif
+  const int o0 = obk * RW, OB = (O + RW - 1) / RW;
+  part += (long)chunk * O * C * 9;
+  const int c1 = min(C, (cb + 1) * cc);
+  for (int c = cb * cc; c < c1; ++c) {
+    float sums[RW][9];
+    for (int ky = 0; ky < 3; ++ky) {
+      float8 acc[RW][3];
+#pragma unroll
+      for (int r = 0; r < RW; ++r)
+#pragma unroll
+        for (int kx = 0; kx < 3; ++kx) acc[r][kx] = (float8)(0.f);
+      for (int n = n0; n < n1; ++n) {
+        __global const float* xs = xp + ((long)n * C + c) * XS + ROWOFF(ky);
+        __global const float* gi = gyp + ((long)n * OB + obk) * RW * Lp;  // interleave_rows
+        for (int q = q0; q < q1; q += 16) {
+#pragma unroll
+          for (int h = 0; h < 2; ++h) {
+            float8 gv[RW];
+#pragma unroll
+            for (int r = 0; r < RW; ++r) gv[r] = vload8(0, gi + q * RW + r * 16 + 8 * h);
+#pragma unroll
+            for (int kx = 0; kx < 3; ++kx) {
+              const float8 xv = vload8(0, xs + q + 8 * h + COLOFF(kx));
+#pragma unroll
+              for (int r = 0; r < RW; ++r) acc[r][kx] = fma(gv[r], xv, acc[r][kx]);
+            }
+          }
+        }
+      }
+#pragma unroll
+      for (int r = 0; r < RW; ++r)
+#pragma unroll
+        for (int kx = 0; kx < 3; ++kx) {
+          const float4 a = acc[r][kx].lo + acc[r][kx].hi;
+          const float2 b = a.lo + a.hi;
+          sums[r][ky * 3 + kx] = b.x + b.y;
+        }
+    }
+#pragma unroll
+    for (int r = 0; r < RW; ++r) {
+      if (o0 + r >= O) break;
+#pragma unroll
+      for (int t = 0; t < 9; ++t) part[((long)(o0 + r) * C + c) * 9 + t] = sums[r][t];
+    }
+  }
+}
+
 // out[i] = sum_j part[j][i], j < nparts, i < len (16 outputs per work-item).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void reduce_partials(int len, int nparts, __global const float* part, __global float* out, long offOut) {

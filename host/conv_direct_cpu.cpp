@@ -21,18 +21,22 @@ namespace {
 // registers): the direct kernel takes 8 out channels x 2 float16 vectors of positions; stride 2
 // takes 6 (the -DS2 loop spilled accumulators to the stack at 8; c32 -> 64 at 257^2: 128 vs 97
 // GFLOP/s, c128 -> 256 at 65^2: 212 vs 172; 4, 5 and 7 were slower than 6, and so was 8 with
-// packed weights). At 8 floats a float16 takes two of the 16 ymm registers, so every block is
-// halved or smaller (see kShape8).
+// packed weights). At 8 floats a float16 takes two of the 16 ymm registers, so the blocks shrink
+// to at most 12 registers of accumulators: direct 6 x 1 (4 slower), stride 2 4 x 1, out-channel 4
+// pixels x 16, Winograd 6 x 1; the weight gradient runs conv3x3_bwd_w8 (float8, one kernel row at
+// a time), and rows are not read in place (conv3x3_rows at VN 1 ran at half the bordered copy's
+// speed, c128 32^2 82 vs 179 GFLOP/s). Against the 16-float blocks on a 2-core Zen 3 (AVX2),
+// GFLOP/s: fwd c32 256^2 43 -> 108-121, c128 64^2 b4 (Winograd) 111 -> 281, c512 8^2 31 -> 100-114;
+// bwd data c256 16^2 b4 26 -> 150; weight gradient c32 256^2 54 -> 92-123 (im2col + GEMM: 47).
 struct Shape {
   int ro, ro_s2, vn;   // direct kernel: out channels (stride 1, stride 2) x vn float16 vectors
   int oc_rp, oc_vn;    // out-channel kernel: pixels x oc_vn float16 vectors of out channels
   int wino_ro, wino_vt;  // Winograd GEMM block: out channels x vectors of 16 tiles
-  bool bwd_w_direct;   // weight gradient on the direct kernel (else im2col + GEMM)
   bool rows;           // conv3x3_rows (rows read in place) where rows_in_place allows
   int seg() const { return 16 * vn; }  // output positions per direct work-item
 };
-constexpr Shape kShape16{8, 6, 2, 8, 2, 6, 4, true, true};
-constexpr Shape kShape8{6, 4, 1, 4, 1, 6, 1, false, false};
+constexpr Shape kShape16{8, 6, 2, 8, 2, 6, 4, true};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 6, 1, false};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
 constexpr int kRW = 3;                         // out channels per backward-weight work-item
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
@@ -386,7 +390,7 @@ bool conv3x3_winograd_weight_grad(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem
 void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const std::string& opts, cl_mem gy, cl_mem gw) {
   auto& rt = Runtime::get();
   cl_kernel kil = rt.kernel("conv_direct_cpu", "interleave_rows", options());
-  cl_kernel kbw = rt.kernel("conv_direct_cpu", "conv3x3_bwd_w", opts);
+  cl_kernel kbw = rt.kernel("conv_direct_cpu", rt.simd() == 8 ? "conv3x3_bwd_w8" : "conv3x3_bwd_w", opts);
   cl_kernel krd = rt.kernel("conv_direct_cpu", "reduce_partials", options());
   const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW, Wp = W + wpad;
   const int Lp = int(round_up(size_t(H) * Wp, 16));  // flattened gy plane, zero at ox >= W
@@ -485,14 +489,13 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
   if (is_direct_3x3(d, 2)) {
     // small planes: too few pixels for the pixel-vectorised kernel; im2col + split-K GEMM is faster
-    if (d.OH * d.OW <= kSmallPlane || !shape().bwd_w_direct) return false;
+    if (d.OH * d.OW <= kSmallPlane) return false;
     BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
     conv3x3_weight_grad(d, xp->mem(), 4 * phase_plane(d.OH, d.OW), 1, options_s2(), gy, gw);
     return true;
   }
   if (!is_direct_3x3(d)) return false;
   if (conv3x3_winograd_weight_grad(d, x, gy, gw)) return true;
-  if (!shape().bwd_w_direct) return false;
   auto& rt = Runtime::get();
   if (d.OH * d.OW <= kSmallPlane && d.pad == 1) {  // (im2col_t builds "same" columns only)
     // Small planes: too few pixels per image for the pixel-vectorised kernel, so run one GEMM

@@ -350,9 +350,7 @@ int run_conv_case(const ConvCase& c, Pass pass, std::mt19937& g) {
           }
     BufferPtr dx = upload(hx), dgy = upload(hy), dgw = upload(std::vector<float>(nw, NAN));
     handled = conv2d_backward_weight_direct_cpu(d, dx->mem(), dgy->mem(), dgw->mem());
-    // declined by design (small stride-2 planes; 8-float devices outside Winograd): check the
-    // fallback it leaves to
-    if (!handled && ((st == 2 && OH * OW <= 256) || Runtime::get().simd() == 8)) {
+    if (!handled && st == 2 && OH * OW <= 256) {  // declined by design: check the fallback it leaves to
       conv2d_backward_weight_raw(d, dx->mem(), dgy->mem(), dgw->mem());
       handled = true;
     }
