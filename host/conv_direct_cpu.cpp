@@ -32,11 +32,16 @@ struct Shape {
   int ro, ro_s2, vn;   // direct kernel: out channels (stride 1, stride 2) x vn float16 vectors
   int oc_rp, oc_vn;    // out-channel kernel: pixels x oc_vn float16 vectors of out channels
   int wino_ro, wino_vt;  // Winograd GEMM block: out channels x vectors of 16 tiles
+  int wino_min_c;      // Winograd from this many in channels ...
+  long wino_min_pixels;  // ... and output pixels (N x H x W; see kWinoMinTW)
   bool rows;           // conv3x3_rows (rows read in place) where rows_in_place allows
   int seg() const { return 16 * vn; }  // output positions per direct work-item
 };
-constexpr Shape kShape16{8, 6, 2, 8, 2, 6, 4, true};
-constexpr Shape kShape8{6, 4, 1, 4, 1, 6, 1, false};
+// At 8 floats Winograd also takes 32 channels and batch-1 32^2 layers (best of 8, GFLOP/s against
+// the default of 16 floats' thresholds: fwd c32 256^2 116-153 vs 98-126, c128 32^2 149-150 vs
+// 81-131, c256 32^2 126-132 vs 81-134); 6 x 1 blocks beat 3 x 2 (c128 64^2 b4 212-215 vs 152).
+constexpr Shape kShape16{8, 6, 2, 8, 2, 6, 4, 64, 4096, true};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 6, 1, 32, 1024, false};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
 constexpr int kRW = 3;                         // out channels per backward-weight work-item
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
@@ -50,17 +55,15 @@ constexpr int kSmallPlane = 256;               // backward weight on planes up t
 constexpr int kPackMaxInC = 32;                // stride-1 forward: packed weights up to this many in channels
 constexpr long kPackMinPixels = 4096;          // ... and from this many output pixels (N x H x W)
 constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in channels x segments per work-item
-// Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) for stride-1 forward / backward data from this many
-// in channels and tile columns (W >= 32). Measured against the direct kernel (batch 4, effective
+// Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) for stride-1 forward / backward data from
+// Shape::wino_min_c in channels and kWinoMinTW tile columns (W >= 32). At 16 floats, measured against the direct kernel (batch 4, effective
 // GFLOP/s): c128 64^2 311-359 vs 185-273, c128 32^2 334-383 vs 162-185, c64 128^2 234 vs 218;
 // c32 256^2 157-191 vs 222 (too little work per transformed tile), 4x4 images 29 vs 92 (lanes).
 // Blocks of 6 out channels x 4 vectors of tiles beat 12 x 2 at batch 18 (alternating runs: c128
 // 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 were in between.
-constexpr int kWinoMinC = 64;
 constexpr int kWinoMinTW = 16;
-// ... and over this many output pixels (N x H x W): below it the weight transform and the few
-// jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254, c256 32^2 187 vs 268)
-constexpr long kWinoMinPixels = 4096;
+// ... and over Shape::wino_min_pixels output pixels (N x H x W): below it (16 floats) the weight
+// transform and the few jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254, c256 32^2 187 vs 268)
 // Weight gradient by Winograd: transformed input and output gradient of this many bytes per
 // chunk of images (the 16 GEMMs accumulate over chunks).
 constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
@@ -118,7 +121,7 @@ std::atomic<int>& rows_mode() {
 bool wino_conv_applies(int N, int INC, int H, int W, int spad) {
   const int mode = winograd_mode().load();
   if (mode == 0 || H % 2 || W % 2 || spad > 2) return false;
-  return mode == 2 || (INC >= kWinoMinC && W / 2 >= kWinoMinTW && long(N) * H * W >= kWinoMinPixels);
+  return mode == 2 || (INC >= shape().wino_min_c && W / 2 >= kWinoMinTW && long(N) * H * W >= shape().wino_min_pixels);
 }
 bool wino_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
