@@ -1,8 +1,10 @@
-// CPU-shaped GEMM driver (kernels: cl/gemm_cpu.cl). Two builds of cl/gemm_cpu.cl (-DRM -DVN:
-// tiles 12 x 32 and 8 x 48), three kernels each, all with work-group size 1. Nothing here waits:
+// CPU-shaped GEMM driver (kernels: cl/gemm_cpu.cl). Builds of cl/gemm_cpu.cl (-DRM -DVN: tiles
+// 12 x 32 and 8 x 48 on 16-float devices, 6 x 16 on 8-float ones), three kernels each, all with
+// work-group size 1. Nothing here waits:
 // every launch is queued.
 //
-// Blocking (GotoBLAS-style, sized for a core's L2):
+// Blocking (GotoBLAS-style, sized for a core's L2; the budgets below are for a 2 MiB L2 and
+// scale with Runtime::l2_bytes):
 //   K is walked in chunks of kc (beta = 1 after the first chunk); kc is the whole K when all of
 //   A (M x K) fits the L2 budget, otherwise as large as possible with M x kc in budget, but at
 //   least kMinKC.
@@ -117,7 +119,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
 
   // K chunking: equal chunks of at most kc_max.
   // The A budget and the longest panel scale with this core's L2.
-  static const double l2s = std::getenv("SEMM_GEMM_L2S") ? std::atof(std::getenv("SEMM_GEMM_L2S")) : double(rt.l2_bytes()) / double(kL2Ref);
+  const double l2s = double(rt.l2_bytes()) / double(kL2Ref);
   const size_t a_budget = size_t(double(kL2Budget) * l2s);
   const size_t a_row_bytes = size_t(mblocks) * rm * sizeof(float);
   const int kc_cap = std::max(kMinKC, int(double(kMaxKC) * 32 / nb * l2s));
