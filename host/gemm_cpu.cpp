@@ -46,6 +46,12 @@ constexpr int kPK = 256;       // k rows per packing work-item, one block (PK)
 constexpr int kPR = 8;         // k rows per packing work-item, all blocks (PR)
 constexpr int kMaxKC = 4608;   // a 32-column B panel (kMaxKC x 32 floats) is 576 KiB (of a 2 MiB L2)
 constexpr int kMinKC = 512;
+// 6 x 16 tile with M <= kSmallMMax and N >= kSmallMMinN: K chunks of at most kSmallMKC. Best of 5,
+// 3 alternations, GFLOP/s (2-core Zen 3), against the L2-sized chunks: m128 n4096 k1152 98-140
+// vs 73-98, m256 n4096 k2304 121-155 vs 115-118, m128 n16384 k1152 102-138 vs 110-117, m64
+// n16384 k576 69-101 vs 70-96; slower with few panels (m512 n64 k4608 52-68 vs 75-93, m256 n1024
+// k2304 75-110 vs 103-155) or many rows (2048^3 109-126 vs 123-167).
+constexpr int kSmallMKC = 256, kSmallMMax = 256, kSmallMMinN = 4096;
 constexpr size_t kL2Ref = size_t(2) << 20;          // the L2 the constants here were tuned on
 constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept hot per core (of kL2Ref)
 constexpr size_t kFusedMinPanels = 16;              // fused packing needs this many (panel, batch) items
@@ -122,8 +128,12 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   const double l2s = double(rt.l2_bytes()) / double(kL2Ref);
   const size_t a_budget = size_t(double(kL2Budget) * l2s);
   const size_t a_row_bytes = size_t(mblocks) * rm * sizeof(float);
-  const int kc_cap = std::max(kMinKC, int(double(kMaxKC) * 32 / nb * l2s));
-  const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(kMinKC, a_budget / a_row_bytes)));
+  int kc_cap = std::max(kMinKC, int(double(kMaxKC) * 32 / nb * l2s));
+  // 6 x 16 tile, few rows, many panels (the convolution shapes): panels of at most kSmallMKC k's,
+  // half of a 32 KiB L1, so a panel stays in L1 across its row blocks.
+  const bool small_m = nb == kTile6.nb && M <= kSmallMMax && N >= kSmallMMinN;
+  if (small_m) kc_cap = kSmallMKC;
+  const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(small_m ? kSmallMKC : kMinKC, a_budget / a_row_bytes)));
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
   // Row-block groups whose packed A fits the budget, of even size.
