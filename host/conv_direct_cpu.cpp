@@ -56,14 +56,16 @@ constexpr int kPackMaxInC = 32;                // stride-1 forward: packed weigh
 constexpr long kPackMinPixels = 4096;          // ... and from this many output pixels (N x H x W)
 constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in channels x segments per work-item
 // Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) for stride-1 forward / backward data from
-// Shape::wino_min_c in channels and kWinoMinTW tile columns (W >= 32). At 16 floats, measured against the direct kernel (batch 4, effective
-// GFLOP/s): c128 64^2 311-359 vs 185-273, c128 32^2 334-383 vs 162-185, c64 128^2 234 vs 218;
+// Shape::wino_min_c in channels and kWinoMinTW tile columns (W >= 32). At 16 floats, measured
+// against the direct kernel (batch 4, effective GFLOP/s): c128 64^2 311-359 vs 185-273, c128
+// 32^2 334-383 vs 162-185, c64 128^2 234 vs 218;
 // c32 256^2 157-191 vs 222 (too little work per transformed tile), 4x4 images 29 vs 92 (lanes).
 // Blocks of 6 out channels x 4 vectors of tiles beat 12 x 2 at batch 18 (alternating runs: c128
 // 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 were in between.
 constexpr int kWinoMinTW = 16;
 // ... and over Shape::wino_min_pixels output pixels (N x H x W): below it (16 floats) the weight
-// transform and the few jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254, c256 32^2 187 vs 268)
+// transform and the few jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254,
+// c256 32^2 187 vs 268)
 // Weight gradient by Winograd: transformed input and output gradient of this many bytes per
 // chunk of images (the 16 GEMMs accumulate over chunks).
 constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
@@ -78,24 +80,26 @@ constexpr int kWinoGradMinC = 256;
 constexpr long kWinoGradMinPixels = 1024;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
-// Build options, made once per shape (every launch looks its kernels up by them).
+// Build options, made once per shape (every launch looks its kernels up by them): the direct
+// kernel at stride 1 and (its own out-channel block) stride 2, and Winograd.
+const std::string& by_shape(const std::string& o16, const std::string& o8) { return &shape() == &kShape8 ? o8 : o16; }
+std::string direct_opts(const Shape& s, bool s2) {
+  return "-DRO=" + std::to_string(s2 ? s.ro_s2 : s.ro) + " -DVN=" + std::to_string(s.vn) + (s2 ? " -DS2" : "");
+}
+std::string wino_opts(const Shape& s) {
+  return "-DRO=" + std::to_string(s.wino_ro) + " -DVT=" + std::to_string(s.wino_vt);
+}
 const std::string& options() {
-  static const std::string o16 = "-DRO=" + std::to_string(kShape16.ro) + " -DVN=" + std::to_string(kShape16.vn);
-  static const std::string o8 = "-DRO=" + std::to_string(kShape8.ro) + " -DVN=" + std::to_string(kShape8.vn);
-  return &shape() == &kShape8 ? o8 : o16;
+  static const std::string o16 = direct_opts(kShape16, false), o8 = direct_opts(kShape8, false);
+  return by_shape(o16, o8);
 }
-// Stride-2 build of cl/conv_direct_cpu.cl: forward / backward weight on phase-split inputs
-// (its own out-channel block kRO_S2).
 const std::string& options_s2() {
-  static const std::string o16 = "-DRO=" + std::to_string(kShape16.ro_s2) + " -DVN=" + std::to_string(kShape16.vn) + " -DS2";
-  static const std::string o8 = "-DRO=" + std::to_string(kShape8.ro_s2) + " -DVN=" + std::to_string(kShape8.vn) + " -DS2";
-  return &shape() == &kShape8 ? o8 : o16;
+  static const std::string o16 = direct_opts(kShape16, true), o8 = direct_opts(kShape8, true);
+  return by_shape(o16, o8);
 }
-
 const std::string& options_wino() {
-  static const std::string o16 = "-DRO=" + std::to_string(kShape16.wino_ro) + " -DVT=" + std::to_string(kShape16.wino_vt);
-  static const std::string o8 = "-DRO=" + std::to_string(kShape8.wino_ro) + " -DVT=" + std::to_string(kShape8.wino_vt);
-  return &shape() == &kShape8 ? o8 : o16;
+  static const std::string o16 = wino_opts(kShape16), o8 = wino_opts(kShape8);
+  return by_shape(o16, o8);
 }
 // 0: direct kernel only (SEMM_WINOGRAD=0), 1: Winograd where it is faster (default), 2: wherever
 // it applies (even output sizes; SEMM_WINOGRAD=all, for tests).
@@ -121,7 +125,8 @@ std::atomic<int>& rows_mode() {
 bool wino_conv_applies(int N, int INC, int H, int W, int spad) {
   const int mode = winograd_mode().load();
   if (mode == 0 || H % 2 || W % 2 || spad > 2) return false;
-  return mode == 2 || (INC >= shape().wino_min_c && W / 2 >= kWinoMinTW && long(N) * H * W >= shape().wino_min_pixels);
+  const Shape& sh = shape();
+  return mode == 2 || (INC >= sh.wino_min_c && W / 2 >= kWinoMinTW && long(N) * H * W >= sh.wino_min_pixels);
 }
 bool wino_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
@@ -171,7 +176,7 @@ BufferPtr bordered(int planes, int SH, int SW, int off, int OH, int OW, cl_mem s
 }
 
 // Whether conv3x3_bordered reads a stride-1 input (C planes of SH x SW) in place (rows_pad):
-// whole row segments (W a multiple of shape().seg()), so every read stays inside its row (kernel
+// whole row segments (W a multiple of Shape::seg()), so every read stays inside its row (kernel
 // conv3x3_rows), and planes whose stride spreads them over the L2 sets. A work-item reads
 // the same rows of all C planes; at a stride of 128 KiB (2 MiB L2 / 16 ways) or a multiple they
 // all fall in one set and miss: c32 256^2 batch 4 in place 215 vs 232 GFLOP/s from the copy,
@@ -179,12 +184,13 @@ BufferPtr bordered(int planes, int SH, int SW, int off, int OH, int OW, cl_mem s
 // (At most 8 planes per set position: c128 64^2 has 16 and stays with the copy.)
 constexpr size_t kL2SetPeriod = size_t(128) << 10;
 bool rows_in_place(int C, int SH, int SW, int W) {
-  if (!shape().rows || W < shape().seg() || W % shape().seg() || !rows_mode().load()) return false;
+  const Shape& sh = shape();
+  if (!sh.rows || W < sh.seg() || W % sh.seg() || !rows_mode().load()) return false;
   const size_t positions = kL2SetPeriod / std::gcd(size_t(SH) * SW * sizeof(float), kL2SetPeriod);
   return size_t(C) <= 8 * positions;
 }
 
-// Out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of shape().oc_rp pixels x 16*shape().oc_vn out
+// Out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of Shape::oc_rp pixels x 16*oc_vn out
 // channels, for stride-1 forward / backward data on images of at most kOcMaxW wide (the direct
 // kernel's flattened 16-pixel vectors leave a third of the lanes idle at 8 x 8) or with at most
 // kOcMaxInC in channels (where it beats the direct kernel), from kOcMinPixels output pixels
@@ -213,8 +219,11 @@ std::atomic<int>& oc_mode() {
   }()};
   return mode;
 }
-// Tiles of shape().oc_rp output pixels fit an OH x OW output (within a row, or whole rows).
-bool oc_tiles_fit(int OH, int OW) { return (OW % shape().oc_rp == 0 || shape().oc_rp % OW == 0) && (OH * OW) % shape().oc_rp == 0; }
+// Tiles of Shape::oc_rp output pixels fit an OH x OW output (within a row, or whole rows).
+bool oc_tiles_fit(int OH, int OW) {
+  const int rp = shape().oc_rp;
+  return (OW % rp == 0 || rp % OW == 0) && (OH * OW) % rp == 0;
+}
 bool oc_applies(int N, int INC, int H, int W) {
   const int mode = oc_mode().load();
   if (mode == 0 || !oc_tiles_fit(H, W)) return false;
@@ -226,18 +235,19 @@ bool oc_s2_applies(const ConvDesc& d) { return oc_mode().load() != 0 && d.pad ==
 void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, int flip, cl_mem out, int stride = 1,
                 int IH = 0, int IW = 0) {
   auto& rt = Runtime::get();
+  const Shape& sh = shape();
   const int SW = stride == 1 ? OW + 2 : IW, XS = stride == 1 ? padded_plane(OH, OW) : IH * IW;
-  const std::string opts = "-DRP=" + std::to_string(shape().oc_rp) + " -DVN=" + std::to_string(shape().oc_vn) + " -DW=" +
+  const std::string opts = "-DRP=" + std::to_string(sh.oc_rp) + " -DVN=" + std::to_string(sh.oc_vn) + " -DW=" +
                            std::to_string(OW) + " -DS=" + std::to_string(stride) + " -DSW=" + std::to_string(SW);
-  const int OB = int(cdiv(size_t(OUTC), 16 * shape().oc_vn));
-  BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * shape().oc_vn * sizeof(float));
+  const int OB = int(cdiv(size_t(OUTC), 16 * sh.oc_vn));
+  BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * sh.oc_vn * sizeof(float));
   // work-items (16 k's of the forward weight, ob) or (ob, in channel of the transposed one)
   const size_t kb = cdiv(size_t(INC) * 9, 16);
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
          {1, 1}, INC, OUTC, flip, w, wpk->mem());
   tag_conv(N, INC, OUTC, OH, OW, flip == 1 ? " bwd_data" : stride == 2 ? " s2" : "");
-  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(OH) * OW / shape().oc_rp, size_t(OB), size_t(N)}, {1, 1, 1},
-         INC, OUTC, OH, XS, xp, wpk->mem(), out);
+  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(OH) * OW / sh.oc_rp, size_t(OB), size_t(N)},
+         {1, 1, 1}, INC, OUTC, OH, XS, xp, wpk->mem(), out);
 }
 
 // The input gradient of a stride-2, pad-0 3x3 convolution (conv3x3t_s2_oc; G's upsampling
@@ -253,14 +263,16 @@ bool oc_s2t_applies(const ConvDesc& d) {
 void conv3x3t_s2_oc(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   auto& rt = Runtime::get();
   BufferPtr gyb = bordered(d.N * d.O, d.OH, d.OW, 1, d.OH, d.OW, gy);
+  const Shape& sh = shape();
   const std::string opts =
-      "-DRP=" + std::to_string(shape().oc_rp) + " -DVN=" + std::to_string(shape().oc_vn) + " -DSW=" + std::to_string(d.OW + 2);
-  const int CB = int(cdiv(size_t(d.C), 16 * shape().oc_vn));
-  BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * shape().oc_vn * sizeof(float));
+      "-DRP=" + std::to_string(sh.oc_rp) + " -DVN=" + std::to_string(sh.oc_vn) + " -DSW=" + std::to_string(d.OW + 2);
+  const int CB = int(cdiv(size_t(d.C), 16 * sh.oc_vn));
+  BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * sh.oc_vn * sizeof(float));
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {size_t(CB), size_t(d.O)}, {1, 1}, d.O, d.C, 1, w, wpk->mem());
   tag_conv(d.N, d.O, d.C, d.H, d.W, " bwd_data s2");
-  launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts), {size_t(d.H) * cdiv(size_t(d.W), shape().oc_rp), size_t(CB), size_t(d.N)},
-         {1, 1, 1}, d.C, d.O, d.H, d.W, padded_plane(d.OH, d.OW), gyb->mem(), wpk->mem(), gx);
+  launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts),
+         {size_t(d.H) * cdiv(size_t(d.W), sh.oc_rp), size_t(CB), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H, d.W,
+         padded_plane(d.OH, d.OW), gyb->mem(), wpk->mem(), gx);
 }
 
 // out[N][OUTC][H][W] = sum over the 3x3 window of xp (from bordered(), for an H x W output);
@@ -275,15 +287,16 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   cl_kernel kcv = rt.kernel("conv_direct_cpu", rows_pad >= 0 ? "conv3x3_rows" : "conv3x3", opts);
   const int Wp = W + wpad;
   if (XS == 0) XS = padded_plane(H, W);
-  const int ro = wpad == 1 ? shape().ro_s2 : shape().ro;
+  const Shape& sh = shape();
+  const int ro = wpad == 1 ? sh.ro_s2 : sh.ro, seg = sh.seg();
   const int OB = int(cdiv(size_t(OUTC), ro));
   // Segments along rows (whole-vector stores) unless the row tails waste more lanes than the
   // discarded border columns of flattened segments (e.g. W = 33: 52 % vs 95 % useful).
-  const int nsegrow = int(cdiv(size_t(W), shape().seg()));
-  const double row_use = double(W) / double(nsegrow * shape().seg());
-  const double flat_use = double(H) * W / double(round_up(size_t(H) * Wp, shape().seg()));
-  const int rowmode = rows_pad >= 0 || (W >= shape().seg() && row_use >= flat_use);
-  const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, shape().seg());
+  const int nsegrow = int(cdiv(size_t(W), seg));
+  const double row_use = double(W) / double(nsegrow * seg);
+  const double flat_use = double(H) * W / double(round_up(size_t(H) * Wp, seg));
+  const int rowmode = rows_pad >= 0 || (W >= seg && row_use >= flat_use);
+  const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, seg);
   // Out-channel blocks in groups whose weights fit the L2 budget: a group's weights stay in cache
   // while the input streams through once (the out-channel block is the fastest id).
   const size_t block_bytes = size_t(ro) * INC * 9 * sizeof(float);
@@ -334,17 +347,18 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   const double flat_use = double(TH) * TW / double(round_up(size_t(TH) * TWp, 16));
   const int rowmode = TW >= 16 && row_use >= flat_use;
   const size_t nvec = rowmode ? size_t(TH) * nvr : cdiv(size_t(TH) * TWp, 16);
-  const int nblk = int(cdiv(nvec, shape().wino_vt));
-  const int OBN = int(cdiv(size_t(OUTC), shape().wino_ro));
+  const Shape& sh = shape();
+  const int nblk = int(cdiv(nvec, sh.wino_vt));
+  const int OBN = int(cdiv(size_t(OUTC), sh.wino_ro));
   // Few jobs (small images): split the out-channel blocks too, while each keeps >= 4 of them.
   int nobg = 1;
   while (size_t(N) * nblk * nobg < kWinoItems && OBN / (2 * nobg) >= 4) nobg *= 2;
   const size_t jobs = size_t(N) * nblk * nobg, items = std::min(jobs, kWinoItems);
-  const int TB = 16 * shape().wino_vt;
-  BufferPtr up = rt.alloc(size_t(16) * OBN * INC * shape().wino_ro * sizeof(float));
+  const int TB = 16 * sh.wino_vt;
+  BufferPtr up = rt.alloc(size_t(16) * OBN * INC * sh.wino_ro * sizeof(float));
   launch(rt.kernel("conv_wino_cpu", "wino_weights", options_wino()), {size_t(OBN), size_t(INC)}, {1, 1}, INC, OUTC,
          OBN, flip, w, up->mem());
-  BufferPtr scratch = rt.alloc(items * size_t(16) * (size_t(INC) + shape().wino_ro) * TB * sizeof(float));
+  BufferPtr scratch = rt.alloc(items * size_t(16) * (size_t(INC) + sh.wino_ro) * TB * sizeof(float));
   tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data (Winograd)" : " (Winograd)");
   launch(rt.kernel("conv_wino_cpu", "wino_fwd", options_wino()), {items}, {1}, INC, OUTC, TH, TW, PQ, nblk, int(jobs),
          OBN, rowmode, nvr, nobg, xq->mem(), up->mem(), scratch->mem(), out);

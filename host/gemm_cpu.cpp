@@ -66,9 +66,10 @@ constexpr int kSplitMax = 16;
 // the build options of a tile, made once (every GEMM call looks its kernels up by them)
 const std::string& options(const Tile& t) {
   static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3", o6 = "-DRM=6 -DVN=1";
-  return t.rm == 6 ? o6 : t.rm == kTile8.rm ? o8 : o12;
+  return t.rm == kTile6.rm ? o6 : t.rm == kTile8.rm ? o8 : o12;
 }
-static_assert(kTile12.rm == 12 && kTile12.vn == 2 && kTile8.rm == 8 && kTile8.vn == 3, "options() spells the tiles");
+static_assert(kTile12.rm == 12 && kTile12.vn == 2 && kTile8.rm == 8 && kTile8.vn == 3 && kTile6.rm == 6 && kTile6.vn == 1,
+              "options() spells the tiles");
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 
 // 16-float devices: the tile with the least padded work per unit of speed; 8-float devices: 6 x 16.
@@ -133,7 +134,8 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   // half of a 32 KiB L1, so a panel stays in L1 across its row blocks.
   const bool small_m = nb == kTile6.nb && M <= kSmallMMax && N >= kSmallMMinN;
   if (small_m) kc_cap = kSmallMKC;
-  const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(small_m ? kSmallMKC : kMinKC, a_budget / a_row_bytes)));
+  const size_t kc_min = small_m ? kSmallMKC : kMinKC;
+  const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(kc_min, a_budget / a_row_bytes)));
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
   // Row-block groups whose packed A fits the budget, of even size.
