@@ -357,22 +357,31 @@ void interleave_rows(int O, int OB, int H, int W, int Wp, int Lp, __global const
   }
 }
 
+// The work-item's share of a weight-gradient chunk (both kernels below): out-channel block obk
+// (o0 ...), in channels [cb*cc, c1), images [n0, n1), flattened pixels [q0, q1); part advanced to
+// the chunk. PQ: the phase stride of the stride-2 build (TAP reads it).
+#ifdef S2
+#define BWD_W_PQ const int PQ = XS / 4;
+#else
+#define BWD_W_PQ
+#endif
+#define BWD_W_ITEM                                                                      \
+  const int obk = get_global_id(0), cb = get_global_id(1), chunk = get_global_id(2);    \
+  const int ng = chunk / pchunks, pc = chunk - ng * pchunks;                            \
+  const int n0 = ng * ipc, n1 = min(N, n0 + ipc);                                       \
+  const int q0 = pc * pch, q1 = min(Lp, q0 + pch);                                      \
+  const int Wp = W + WPAD;                                                              \
+  BWD_W_PQ                                                                              \
+  const int o0 = obk * RW, OB = (O + RW - 1) / RW;                                      \
+  part += (long)chunk * O * C * 9;                                                      \
+  const int c1 = min(C, (cb + 1) * cc);
+
 // Partial weight gradient of one chunk (images [ng*ipc, ...), flattened pixels [pc*pch, ...)):
 // part[chunk][o][c][t] for RW out channels x cc in channels per work-item.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch, int pchunks, int cc,
                    __global const float* xp, __global const float* gyp, __global float* part) {
-  const int obk = get_global_id(0), cb = get_global_id(1), chunk = get_global_id(2);
-  const int ng = chunk / pchunks, pc = chunk - ng * pchunks;
-  const int n0 = ng * ipc, n1 = min(N, n0 + ipc);
-  const int q0 = pc * pch, q1 = min(Lp, q0 + pch);
-  const int Wp = W + WPAD;
-#ifdef S2
-  const int PQ = XS / 4;
-#endif
-  const int o0 = obk * RW, OB = (O + RW - 1) / RW;
-  part += (long)chunk * O * C * 9;
-  const int c1 = min(C, (cb + 1) * cc);
+  BWD_W_ITEM
   for (int c = cb * cc; c < c1; ++c) {
     float16 acc[RW][9];
 #pragma unroll
@@ -422,17 +431,7 @@ void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch,
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void conv3x3_bwd_w8(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch, int pchunks, int cc,
                     __global const float* xp, __global const float* gyp, __global float* part) {
-  const int obk = get_global_id(0), cb = get_global_id(1), chunk = get_global_id(2);
-  const int ng = chunk / pchunks, pc = chunk - ng * pchunks;
-  const int n0 = ng * ipc, n1 = min(N, n0 + ipc);
-  const int q0 = pc * pch, q1 = min(Lp, q0 + pch);
-  const int Wp = W + WPAD;
-#ifdef S2
-  const int PQ = XS / 4;
-#endif
-  const int o0 = obk * RW, OB = (O + RW - 1) / RW;
-  part += (long)chunk * O * C * 9;
-  const int c1 = min(C, (cb + 1) * cc);
+  BWD_W_ITEM
   for (int c = cb * cc; c < c1; ++c) {
     float sums[RW][9];
     for (int ky = 0; ky < 3; ++ky) {
