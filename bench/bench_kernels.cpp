@@ -8,6 +8,8 @@
 //   BENCH case=<name> unit=GFLOP/s ours=<v> ref=<v|none> speedup=<ours/ref|none>
 // Timing: warm-up launch (excludes the PoCL compile), then repeated enqueues waited for once
 // with Runtime::finish(); best of several trials (SEMM_BENCH_TRIALS=n: best of n single calls).
+// Ours, the reference and the _direct variant of a case take turns trial by trial, so drift in
+// the machine's speed within a run does not bias their ratio.
 #include <unistd.h>
 
 #include <algorithm>
@@ -45,31 +47,41 @@ bool selected(const std::string& name) { return g_only.empty() || name.find(g_on
 
 double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
 
-// Best seconds per call of fn over several trials; each trial repeats fn until it has run for
-// at least min_trial_s, then calls sync once.
-double time_best(const std::function<void()>& fn, const std::function<void()>& sync) {
-  fn();  // warm-up: compile, pool allocations, first touch
-  sync();
+// Best seconds per call of each of several functions over several trials, the functions taking
+// turns trial by trial, so that a machine whose speed drifts within a run (shared hosts: 2x
+// swings over seconds) slows all of them alike and their ratios hold. Each trial repeats a
+// function until it has run for at least min_trial_s, then calls its sync once.
+struct Timed {
+  std::function<void()> fn, sync;
+};
+std::vector<double> time_best(const std::vector<Timed>& fns) {
   // SEMM_BENCH_TRIALS=n: n single-call trials instead (the fastest one counts), steadier on a
   // machine whose speed drifts within a run
   const char* single = std::getenv("SEMM_BENCH_TRIALS");
   const int trials = single ? std::max(1, std::atoi(single)) : g_quick ? 2 : 4;
   const double min_trial_s = single ? 0.0 : g_quick ? 0.15 : 0.4;
-  double best = 1e30;
-  // estimate the cost of one call
-  double t0 = now_s();
-  fn();
-  sync();
-  double one = std::max(1e-6, now_s() - t0);
-  best = one;
-  int reps = std::max(1, int(min_trial_s / one));
-  for (int t = 0; t < trials; ++t) {
-    t0 = now_s();
-    for (int r = 0; r < reps; ++r) fn();
-    sync();
-    best = std::min(best, (now_s() - t0) / reps);
+  std::vector<double> best(fns.size());
+  std::vector<int> reps(fns.size());
+  for (size_t i = 0; i < fns.size(); ++i) {
+    fns[i].fn();  // warm-up: compile, pool allocations, first touch
+    fns[i].sync();
+    const double t0 = now_s();  // the cost of one call
+    fns[i].fn();
+    fns[i].sync();
+    best[i] = std::max(1e-6, now_s() - t0);
+    reps[i] = std::max(1, int(min_trial_s / best[i]));
   }
+  for (int t = 0; t < trials; ++t)
+    for (size_t i = 0; i < fns.size(); ++i) {
+      const double t0 = now_s();
+      for (int r = 0; r < reps[i]; ++r) fns[i].fn();
+      fns[i].sync();
+      best[i] = std::min(best[i], (now_s() - t0) / reps[i]);
+    }
   return best;
+}
+double time_best(const std::function<void()>& fn, const std::function<void()>& sync) {
+  return time_best({{fn, sync}})[0];
 }
 
 void dev_sync() { Runtime::get().finish(); }
@@ -260,21 +272,21 @@ void bench_gemm(const std::string& name, int M, int N, int K) {
   BufferPtr A = upload_random(size_t(M) * K, 1), B = upload_random(size_t(K) * N, 2),
             C = upload_random(size_t(M) * N, 3);
   const double flop = 2.0 * M * N * K;
-  double t = time_best([&] { gemm_cpu(d, A->mem(), B->mem(), C->mem()); }, dev_sync);
-  double ref = 0;
+  std::vector<Timed> fns{{[&] { gemm_cpu(d, A->mem(), B->mem(), C->mem()); }, dev_sync}};
 #ifdef SEMM_HAVE_BLAS
+  std::vector<float> a, b, c;
   if (!g_no_ref) {
-    std::vector<float> a = host_random(size_t(M) * K, 1), b = host_random(size_t(K) * N, 2), c(size_t(M) * N);
-    double tr = time_best(
-        [&] {
-          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, M, N, K, 1.f, a.data(), K, b.data(), N, 0.f, c.data(),
-                      N);
-        },
-        host_sync);
-    ref = flop / tr * 1e-9;
+    a = host_random(size_t(M) * K, 1), b = host_random(size_t(K) * N, 2), c.resize(size_t(M) * N);
+    fns.push_back({[&] {
+                     cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, M, N, K, 1.f, a.data(), K, b.data(), N,
+                                 0.f, c.data(), N);
+                   },
+                   host_sync});
   }
 #endif
-  report(name, flop / t * 1e-9, ref);
+  const std::vector<double> t = time_best(fns);
+  const double ref = t.size() > 1 ? flop / t[1] * 1e-9 : 0;
+  report(name, flop / t[0] * 1e-9, ref);
 }
 
 // ---------------------------------------------------------------- conv reference (host)
@@ -350,21 +362,22 @@ void bench_conv(ConvPass pass, int Nb, int C, int H, int W, int st = 1, int O = 
   if (pass == ConvPass::Fwd) fn = [&] { conv2d_forward_raw(d, x->mem(), w->mem(), y->mem()); };
   if (pass == ConvPass::BwdData) fn = [&] { conv2d_backward_data_raw(d, y->mem(), w->mem(), x->mem()); };
   if (pass == ConvPass::BwdWeight) fn = [&] { conv2d_backward_weight_raw(d, x->mem(), y->mem(), w->mem()); };
-  double t = time_best(fn, dev_sync);
+  std::vector<Timed> fns{{fn, dev_sync}};
   // Where the default path is Winograd (host/conv_direct_cpu.cpp), the direct kernel too, as
-  // <name>_direct.
-  if (detail::conv_winograd_applies(d, pass == ConvPass::Fwd ? 0 : pass == ConvPass::BwdData ? 1 : 2)) {
-    const int was = detail::set_conv_winograd(0);
-    const double td = time_best(fn, dev_sync);
-    detail::set_conv_winograd(was);
-    report(name + "_direct", flop / td * 1e-9, 0);
-  }
-  double ref = 0;
+  // <name>_direct (the switch is read when the launches are queued).
+  const bool wino = detail::conv_winograd_applies(d, pass == ConvPass::Fwd ? 0 : pass == ConvPass::BwdData ? 1 : 2);
+  if (wino)
+    fns.push_back({[&] {
+                     const int was = detail::set_conv_winograd(0);
+                     fn();
+                     detail::set_conv_winograd(was);
+                   },
+                   dev_sync});
 #ifdef SEMM_HAVE_BLAS
+  const int HW = H * W, P = d.OH * d.OW, K9 = C * 9;
+  std::vector<float> hx, hy, hw, cols;
   if (!g_no_ref) {
-    const int HW = H * W, P = d.OH * d.OW, K9 = C * 9;
-    std::vector<float> hx = host_random(nx, 1), hy = host_random(ny, 2), hw = host_random(nw, 3);
-    std::vector<float> cols(size_t(K9) * P);
+    hx = host_random(nx, 1), hy = host_random(ny, 2), hw = host_random(nw, 3), cols.resize(size_t(K9) * P);
     std::function<void()> rf;
     if (pass == ConvPass::Fwd)
       rf = [&] {
@@ -390,11 +403,13 @@ void bench_conv(ConvPass pass, int Nb, int C, int H, int W, int st = 1, int O = 
                       cols.data(), P, n == 0 ? 0.f : 1.f, hw.data(), K9);
         }
       };
-    double tr = time_best(rf, host_sync);
-    ref = flop / tr * 1e-9;
+    fns.push_back({rf, host_sync});
   }
 #endif
-  report(name, flop / t * 1e-9, ref);
+  const std::vector<double> t = time_best(fns);
+  if (wino) report(name + "_direct", flop / t[1] * 1e-9, 0);
+  const double ref = t.size() > size_t(wino ? 2 : 1) ? flop / t.back() * 1e-9 : 0;  // the reference ran
+  report(name, flop / t[0] * 1e-9, ref);
 }
 
 }  // namespace

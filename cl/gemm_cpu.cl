@@ -133,10 +133,11 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
                 __global float* Bp, long offBp, long panelB, int ldbp, long strideBp, int shift, int nbase,
                 __global float* C, long offC, int ldc, long strideC, int mb0, int mcount,
                 int packb, int tb, __global const float* B, long offB, int ldb, long strideB,
-                int pcount, int npanels, int ctr) {
+                int pcount, int npanels, int ctr, int pfd) {
   const int b = get_global_id(2);
   // fused: panels nbf .. nbf + pcount - 1 of this chunk, packed row by row (pcount*NB
-  // contiguous floats of each row of B) so the reads stream.
+  // contiguous floats of each row of B) so the reads stream; the run of row k + pfd is
+  // prefetched (0: none) while row k is copied.
   const int nbf = get_global_id(1) * pcount;
   const int pn = min(pcount, npanels - nbf);
   if (packb) {
@@ -146,6 +147,8 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
     if (c0 + pn * NB <= N && !tb) {
       for (int k = 0; k < K; ++k) {
         __global const float* row = src + (long)k * ldb + c0;
+        if (pfd && k + pfd < K)
+          for (int pi = 0; pi < pn * NB; pi += 16) __builtin_prefetch(row + (long)pfd * ldb + pi, 0, 3);
         for (int pi = 0; pi < pn; ++pi)
 #pragma unroll
           for (int v = 0; v < VN; ++v)
