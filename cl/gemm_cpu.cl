@@ -222,6 +222,9 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
           for (int kk = 0; kk < step; ++kk, ++k) GEMM_K_STEP
         }
       }
+#ifdef KU  // unrolled KU times (host/gemm_cpu.cpp says where)
+#pragma unroll KU
+#endif
       for (; k < K; ++k) GEMM_K_STEP
 
       if (cvec && m0 + RM <= M) {

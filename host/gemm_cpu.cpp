@@ -41,6 +41,10 @@ constexpr Tile kTile8{8, 3, 48};
 // a broadcast, BLIS's Haswell shape. 12 x 32 spills there (48 registers): 1024^3 53 -> 116
 // GFLOP/s, m128 n16384 k1152 48 -> 83 (2-core Zen 3, AVX2).
 constexpr Tile kTile6{6, 1, 16};
+// Its K loop is unrolled 4 times (-DKU=4). In-run alternation against no unrolling, 2 runs of
+// the bench_kernels GEMM table (speed ratios, 2-core Zen 3): 256^3 1.07-1.21, 512^3 1.05-1.14,
+// 1024^3 1.15-1.19, 2048^3 0.99-1.11, the convolution shapes 0.98-1.24; 2 and 8 measured the same
+// as 4. The 16-float tiles stay rolled (not measured there).
 constexpr double kTile8Speed = 0.9;  // 8 x 48 relative to 12 x 32 on unpadded work (bench_kernels)
 constexpr int kPK = 256;       // k rows per packing work-item, one block (PK)
 constexpr int kPR = 8;         // k rows per packing work-item, all blocks (PR)
@@ -71,7 +75,7 @@ constexpr int kSplitMax = 16;
 
 // the build options of a tile, made once (every GEMM call looks its kernels up by them)
 const std::string& options(const Tile& t) {
-  static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3", o6 = "-DRM=6 -DVN=1";
+  static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3", o6 = "-DRM=6 -DVN=1 -DKU=4";
   return t.rm == kTile6.rm ? o6 : t.rm == kTile8.rm ? o8 : o12;
 }
 static_assert(kTile12.rm == 12 && kTile12.vn == 2 && kTile8.rm == 8 && kTile8.vn == 3 && kTile6.rm == 6 && kTile6.vn == 1,
