@@ -31,6 +31,7 @@ namespace {
 struct Shape {
   int ro, ro_s2, vn;   // direct kernel: out channels (stride 1, stride 2) x vn float16 vectors
   int oc_rp, oc_vn;    // out-channel kernel: pixels x oc_vn float16 vectors of out channels
+  int oc_fwd_min_n;    // ... in the stride-1 forward from this many images
   int wino_ro, wino_vt;  // Winograd GEMM block: out channels x vectors of 16 tiles
   int wino_min_c;      // Winograd from this many in channels ...
   long wino_min_pixels;  // ... and output pixels (N x H x W; see kWinoMinTW)
@@ -40,8 +41,11 @@ struct Shape {
 // At 8 floats Winograd also takes 32 channels and batch-1 32^2 layers (best of 8, GFLOP/s against
 // the default of 16 floats' thresholds: fwd c32 256^2 116-153 vs 98-126, c128 32^2 149-150 vs
 // 81-131, c256 32^2 126-132 vs 81-134); 6 x 1 blocks beat 3 x 2 (c128 64^2 b4 212-215 vs 152).
-constexpr Shape kShape16{8, 6, 2, 8, 2, 6, 4, 64, 4096, true};
-constexpr Shape kShape8{6, 4, 1, 4, 1, 6, 1, 32, 1024, false};
+// At 8 floats the stride-1 forward of a single image stays on the direct kernel (in-run
+// alternation, 3 runs, direct speed / out-channel speed): c512 8^2 1.09-1.38, c256 16^2
+// 1.16-1.18; with 4 images the out-channel kernel wins (0.90-0.92 and 0.94-1.09).
+constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 64, 4096, true};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 32, 1024, false};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
 constexpr int kRW = 3;                         // out channels per backward-weight work-item
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
@@ -464,7 +468,7 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
   }
   if (!is_direct_3x3(d)) return false;
   if (conv3x3_winograd(d.N, d.C, d.O, d.OH, d.OW, x, d.H, d.W, d.pad, w, 0, y)) return true;
-  if (oc_applies(d.N, d.C, d.OH, d.OW)) {
+  if (oc_applies(d.N, d.C, d.OH, d.OW) && (d.N >= shape().oc_fwd_min_n || oc_mode().load() == 2)) {
     BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
     conv3x3_oc(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
     return true;
