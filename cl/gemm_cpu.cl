@@ -21,6 +21,12 @@
 #endif
 #define NB (16 * VN)
 #define PK 256  // k rows per packing work-item (one row / column block)
+// The fused packing (gemm_micro) prefetches B this many rows ahead: each row of a work-item's run
+// is a new page, which the hardware prefetchers do not follow. In-run alternation against no
+// prefetch (bench_kernels, 3 runs, speed ratios, 2-core Zen 3): m32 n65536 k288 1.12-1.16, m64
+// n65536 k576 0.98-1.12, m128 n65536 k1152 0.99-1.19, the rest 0.89-1.22 around 1 (noise); 4 and
+// 16 rows ahead measured the same as 8.
+#define PFD 8
 #define PR 8    // k rows per packing work-item (all blocks)
 
 // Ap[b][mb][k][r] = op(A)[mb*RM + r, k] (0 past M), mblocks row blocks.
@@ -133,11 +139,11 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
                 __global float* Bp, long offBp, long panelB, int ldbp, long strideBp, int shift, int nbase,
                 __global float* C, long offC, int ldc, long strideC, int mb0, int mcount,
                 int packb, int tb, __global const float* B, long offB, int ldb, long strideB,
-                int pcount, int npanels, int ctr, int pfd) {
+                int pcount, int npanels, int ctr) {
   const int b = get_global_id(2);
   // fused: panels nbf .. nbf + pcount - 1 of this chunk, packed row by row (pcount*NB
-  // contiguous floats of each row of B) so the reads stream; the run of row k + pfd is
-  // prefetched (0: none) while row k is copied.
+  // contiguous floats of each row of B) so the reads stream; the run of row k + PFD is
+  // prefetched while row k is copied.
   const int nbf = get_global_id(1) * pcount;
   const int pn = min(pcount, npanels - nbf);
   if (packb) {
@@ -147,8 +153,8 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
     if (c0 + pn * NB <= N && !tb) {
       for (int k = 0; k < K; ++k) {
         __global const float* row = src + (long)k * ldb + c0;
-        if (pfd && k + pfd < K)
-          for (int pi = 0; pi < pn * NB; pi += 16) __builtin_prefetch(row + (long)pfd * ldb + pi, 0, 3);
+        if (k + PFD < K)
+          for (int pi = 0; pi < pn * NB; pi += 16) __builtin_prefetch(row + (long)PFD * ldb + pi, 0, 3);
         for (int pi = 0; pi < pn; ++pi)
 #pragma unroll
           for (int v = 0; v < VN; ++v)

@@ -228,10 +228,10 @@ bool oc_tiles_fit(int OH, int OW) {
   const int rp = shape().oc_rp;
   return (OW % rp == 0 || rp % OW == 0) && (OH * OW) % rp == 0;
 }
-bool oc_applies(int N, int INC, int H, int W) {
+bool oc_applies(int N, int INC, int H, int W, int min_n = 1) {
   const int mode = oc_mode().load();
   if (mode == 0 || !oc_tiles_fit(H, W)) return false;
-  return mode == 2 || ((W <= kOcMaxW || INC <= kOcMaxInC) && long(N) * H * W >= kOcMinPixels);
+  return mode == 2 || ((W <= kOcMaxW || INC <= kOcMaxInC) && long(N) * H * W >= kOcMinPixels && N >= min_n);
 }
 bool oc_s2_applies(const ConvDesc& d) { return oc_mode().load() != 0 && d.pad == 0 && oc_tiles_fit(d.OH, d.OW); }
 // out (N, OUTC, OH, OW) from xp and w (flip as in conv3x3_bordered): stride 1, xp from bordered()
@@ -468,7 +468,7 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
   }
   if (!is_direct_3x3(d)) return false;
   if (conv3x3_winograd(d.N, d.C, d.O, d.OH, d.OW, x, d.H, d.W, d.pad, w, 0, y)) return true;
-  if (oc_applies(d.N, d.C, d.OH, d.OW) && (d.N >= shape().oc_fwd_min_n || oc_mode().load() == 2)) {
+  if (oc_applies(d.N, d.C, d.OH, d.OW, shape().oc_fwd_min_n)) {
     BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
     conv3x3_oc(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
     return true;

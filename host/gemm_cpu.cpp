@@ -60,12 +60,6 @@ constexpr size_t kL2Ref = size_t(2) << 20;          // the L2 the constants here
 constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept hot per core (of kL2Ref)
 constexpr size_t kFusedMinPanels = 16;              // fused packing needs this many (panel, batch) items
 constexpr int kFusedPanels = 4;                     // panels per fused work-item when there are many
-// The fused packing prefetches the rows of B this many rows ahead: each row of a work-item's run
-// is a new page, which the hardware prefetchers do not follow. In-run alternation against no
-// prefetch (bench_kernels, 3 runs, speed ratios, 2-core Zen 3): m32 n65536 k288 1.12-1.16, m64
-// n65536 k576 0.98-1.12, m128 n65536 k1152 0.99-1.19, the rest 0.89-1.22 around 1 (noise); 4 and
-// 16 rows ahead measured the same as 8.
-constexpr int kPackPrefetch = 8;
 constexpr size_t kFusedBpBudget = size_t(8) << 20;  // bytes of B panels per fused launch
 constexpr size_t kBpBudget = size_t(1) << 20;       // bytes of packed B per N chunk (separate packing)
 constexpr int kSplitMinK = 1024;                    // split K only into ranges at least this long
@@ -171,7 +165,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
       rt.set_profile_tag(tag);
       launch(kmm, {1, nblocks_all, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta, ap->mem(), strideAp, B, offB,
              long(1), d.ldb, d.strideB, 1, 0, C, d.offC, d.ldc, d.strideC, 0, 1, 0, int(d.tb), B, offB, d.ldb,
-             d.strideB, 1, int(nblocks_all), ctr, kPackPrefetch);
+             d.strideB, 1, int(nblocks_all), ctr);
     } else {
       // B panels in N chunks: a packed chunk (all batches) within the budget.
       const long panelB = long(kc) * nb;
@@ -195,7 +189,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
           launch(kmm, {fused ? 1 : size_t(gsize), cdiv(nbc, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc,
                  d.alpha, beta, ap->mem(), strideAp, bp->mem(), long(0), panelB, nb, strideBp, 0, nbase, C, d.offC,
                  d.ldc, d.strideC, mb0, fused ? gsize : 1, int(fused && mb0 == 0 && kc > 0), int(d.tb), B, offB, d.ldb,
-                 d.strideB, pcount, int(nbc), ctr, kPackPrefetch);
+                 d.strideB, pcount, int(nbc), ctr);
         }
       }
     }
