@@ -406,9 +406,10 @@ void bench_conv(ConvPass pass, int Nb, int C, int H, int W, int st = 1, int O = 
     fns.push_back({rf, host_sync});
   }
 #endif
+  const size_t iref = wino ? 2 : 1;  // the reference's slot, if it ran
   const std::vector<double> t = time_best(fns);
   if (wino) report(name + "_direct", flop / t[1] * 1e-9, 0);
-  const double ref = t.size() > size_t(wino ? 2 : 1) ? flop / t.back() * 1e-9 : 0;  // the reference ran
+  const double ref = t.size() > iref ? flop / t[iref] * 1e-9 : 0;
   report(name, flop / t[0] * 1e-9, ref);
 }
 
