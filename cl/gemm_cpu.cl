@@ -13,6 +13,11 @@
 // The host walks K in chunks of at most KC (beta = 1 after the first) and N in chunks whose
 // packed panels fit in cache; work-items are ordered m-block fastest so consecutive
 // work-items on a thread reuse the same B panel from L2.
+// KU: clang's first pass cannot unroll the K loop (builtin calls are convergent, so no remainder
+// loop) and warns; the unrolling happens later, after PoCL inlines the builtins (4 x 12 FMAs in
+// the loop of the 6 x 16 build's machine code), so that warning is silenced. Unrolling by hand
+// instead (an inner loop of KU steps) measured 0.94-0.99 of this.
+#pragma clang diagnostic ignored "-Wpass-failed"
 #ifndef RM
 #define RM 12
 #endif
@@ -28,6 +33,13 @@
 // 16 rows ahead measured the same as 8.
 #define PFD 8
 #define PR 8    // k rows per packing work-item (all blocks)
+// LPANEL: gemm_micro packs its B panels into __local memory, which PoCL's CPU driver keeps per
+// thread, so a packed panel never leaves the core's cache (no write-back of packed copies).
+#ifdef LPANEL
+#define PSPACE __local
+#else
+#define PSPACE __global
+#endif
 
 // Ap[b][mb][k][r] = op(A)[mb*RM + r, k] (0 past M), mblocks row blocks.
 // ta == 0: work-item (mb, kb) packs one row block over PK k's (RM row streams along k).
@@ -136,7 +148,7 @@ void pack_b(int tb, int N, int K, int n0, int nblocks, __global const float* B, 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void gemm_micro(int M, int N, int K, float alpha, float beta,
                 __global const float* Ap, long strideAp,
-                __global float* Bp, long offBp, long panelB, int ldbp, long strideBp, int shift, int nbase,
+                PSPACE float* Bp, long offBp, long panelB, int ldbp, long strideBp, int shift, int nbase,
                 __global float* C, long offC, int ldc, long strideC, int mb0, int mcount,
                 int packb, int tb, __global const float* B, long offB, int ldb, long strideB,
                 int pcount, int npanels, int ctr) {
@@ -148,7 +160,11 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
   const int pn = min(pcount, npanels - nbf);
   if (packb) {
     __global const float* src = B + offB + (long)b * strideB;
-    __global float* dst = Bp + offBp + (long)b * strideBp + (long)nbf * panelB;
+#ifdef LPANEL
+    PSPACE float* dst = Bp;  // this work-item's own panels
+#else
+    PSPACE float* dst = Bp + offBp + (long)b * strideBp + (long)nbf * panelB;
+#endif
     const int c0 = nbase + nbf * NB;
     if (c0 + pn * NB <= N && !tb) {
       for (int k = 0; k < K; ++k) {
@@ -162,7 +178,7 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
       }
     } else {
       for (int pi = 0; pi < pn; ++pi) {
-        __global float* bpw = dst + pi * panelB;
+        PSPACE float* bpw = dst + pi * panelB;
         const int n0 = c0 + pi * NB;
         if (n0 + NB <= N && tb) {
           for (int k = 0; k < K; ++k) {
@@ -190,7 +206,11 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
     const int nb = nbf + pi;
     const int n0 = nbase + nb * NB;
     const int ns = shift ? min(n0, N - NB) : n0;
-    __global const float* bpw = Bp + offBp + (long)b * strideBp + (shift ? (long)ns : (long)nb * panelB);
+#ifdef LPANEL
+    PSPACE const float* bpw = Bp + (long)pi * panelB;
+#else
+    PSPACE const float* bpw = Bp + offBp + (long)b * strideBp + (shift ? (long)ns : (long)nb * panelB);
+#endif
     const int mblocks = (M + RM - 1) / RM;
     const int mfirst = mb0 + get_global_id(0) * mcount;
     const int mlast = min(mblocks, mfirst + mcount);
@@ -199,7 +219,7 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
     for (int mb = mfirst; mb < mlast; ++mb) {
       const int m0 = mb * RM;
       __global const float* a = Ap + (long)b * strideAp + (long)mb * K * RM;
-      __global const float* bp = bpw;
+      PSPACE const float* bp = bpw;
 
       // C tiles come from memory (rows ldc apart): the first tile of a work-item is prefetched
       // (to L2) here, every later one a line at a time during the previous tile's K loop (below),
@@ -229,6 +249,7 @@ void gemm_micro(int M, int N, int K, float alpha, float beta,
         }
       }
 #ifdef KU  // unrolled KU times (host/gemm_cpu.cpp says where)
+// (the warning of clang's first pass is silenced at the top of this file)
 #pragma unroll KU
 #endif
       for (; k < K; ++k) GEMM_K_STEP

@@ -19,6 +19,11 @@
 //   as long contiguous runs. A tall, narrow problem (few panels, M >= 4 N) is solved as
 //   C^T = op(B)^T op(A)^T with a transposed store. A single row block with B not transposed
 //   reads B in place (no reuse to win).
+//   8-float devices, fused, one row-block group: the work-item packs its panels into __local
+//   memory (-DLPANEL build) instead of a global scratch slot. PoCL's CPU driver gives each thread
+//   one local area, reused by every work-group it runs, so the packed copy stays in that core's
+//   cache and is never written back to memory; and there is no scratch, so one launch covers all
+//   panels of a K chunk.
 //   Kernel arguments are sticky on the shared cl_kernel: every launch sets all of them.
 #include <algorithm>
 #include <cstdlib>
@@ -41,6 +46,11 @@ constexpr Tile kTile8{8, 3, 48};
 // a broadcast, BLIS's Haswell shape. 12 x 32 spills there (48 registers): 1024^3 53 -> 116
 // GFLOP/s, m128 n16384 k1152 48 -> 83 (2-core Zen 3, AVX2).
 constexpr Tile kTile6{6, 1, 16};
+// 4 x 16 (8 accumulators) where 6 rows pad much more (M = 32: 36 rows computed). Per useful FLOP
+// it runs at about kTile4Speed of 6 x 16 (in-run alternation, 2-core Zen 3: m64 n65536 k576,
+// 3 % less padding, 1.00-1.08; m32 n65536 k288, 11 % less, 1.05).
+constexpr Tile kTile4{4, 1, 16};
+constexpr double kTile4Speed = 0.95;
 // Its K loop is unrolled 4 times (-DKU=4). In-run alternation against no unrolling, 2 runs of
 // the bench_kernels GEMM table (speed ratios, 2-core Zen 3): 256^3 1.07-1.21, 512^3 1.05-1.14,
 // 1024^3 1.15-1.19, 2048^3 0.99-1.11, the convolution shapes 0.98-1.24; 2 and 8 measured the same
@@ -61,6 +71,13 @@ constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept ho
 constexpr size_t kFusedMinPanels = 16;              // fused packing needs this many (panel, batch) items
 constexpr int kFusedPanels = 4;                     // panels per fused work-item when there are many
 constexpr size_t kFusedBpBudget = size_t(8) << 20;  // bytes of B panels per fused launch
+// LPANEL: in-run alternation against global scratch, 4 runs, speed ratios (2-core Zen 3):
+// m32 n65536 k288 1.05-1.10, m64 n16384 k576 1.04-1.12, m64 n65536 k576 1.04-1.10, m128 n4096
+// k1152 1.04-1.08, m128 n65536 k1152 0.98-1.16, m512 n64 k4608 1.01-1.05. Repacking the panel
+// for every row-block group instead was slower (m512 n256 k4608 0.90-0.93, 2048^3 0.88-0.93), so
+// LPANEL needs one group; A may exceed its budget by a quarter for that (m256 n4096 k2304:
+// 1.07-1.11). Not measured on 16-float devices, so used on 8-float ones only.
+constexpr size_t kLocalPanelMax = size_t(256) << 10;  // bytes of __local panels, at most (and half the device's)
 constexpr size_t kBpBudget = size_t(1) << 20;       // bytes of packed B per N chunk (separate packing)
 constexpr int kSplitMinK = 1024;                    // split K only into ranges at least this long
 constexpr size_t kSplitMaxTiles = 64;               // ... and only when C has fewer tiles than this
@@ -69,23 +86,26 @@ constexpr int kSplitMax = 16;
 
 // the build options of a tile, made once (every GEMM call looks its kernels up by them)
 const std::string& options(const Tile& t) {
-  static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3", o6 = "-DRM=6 -DVN=1 -DKU=4";
-  return t.rm == kTile6.rm ? o6 : t.rm == kTile8.rm ? o8 : o12;
+  static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3", o6 = "-DRM=6 -DVN=1 -DKU=4",
+                           o4 = "-DRM=4 -DVN=1 -DKU=4";
+  return t.rm == kTile4.rm ? o4 : t.rm == kTile6.rm ? o6 : t.rm == kTile8.rm ? o8 : o12;
 }
-static_assert(kTile12.rm == 12 && kTile12.vn == 2 && kTile8.rm == 8 && kTile8.vn == 3 && kTile6.rm == 6 && kTile6.vn == 1,
+static_assert(kTile12.rm == 12 && kTile12.vn == 2 && kTile8.rm == 8 && kTile8.vn == 3 && kTile6.rm == 6 &&
+                  kTile6.vn == 1 && kTile4.rm == 4 && kTile4.vn == 1,
               "options() spells the tiles");
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 
-// 16-float devices: the tile with the least padded work per unit of speed; 8-float devices: 6 x 16.
-// SEMM_GEMM_TILE=12, 8 or 6 forces one (A/B runs).
+// The tile with the least padded work per unit of speed: 12 x 32 or 8 x 48 on 16-float devices,
+// 6 x 16 or 4 x 16 on 8-float ones. SEMM_GEMM_TILE=12, 8, 6 or 4 forces one (A/B runs).
 const Tile& pick_tile(int M, int N) {
   static const int forced = [] {
     const char* e = std::getenv("SEMM_GEMM_TILE");
     return e ? std::atoi(e) : 0;
   }();
   if (forced == 12 || forced == 8) return forced == 8 ? kTile8 : kTile12;
-  if (forced == 6 || Runtime::get().simd() == 8) return kTile6;
+  if (forced == 6 || forced == 4) return forced == 4 ? kTile4 : kTile6;
   auto padded = [&](const Tile& t) { return double(cdiv(size_t(M), t.rm) * t.rm) * double(cdiv(size_t(N), t.nb) * t.nb); };
+  if (Runtime::get().simd() == 8) return padded(kTile4) < kTile4Speed * padded(kTile6) ? kTile4 : kTile6;
   return padded(kTile8) < kTile8Speed * padded(kTile12) ? kTile8 : kTile12;
 }
 }  // namespace
@@ -142,11 +162,18 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(kc_min, a_budget / a_row_bytes)));
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
-  // Row-block groups whose packed A fits the budget, of even size.
+  // LPANEL (see the top): all row blocks in one group, A within 5/4 of its budget.
+  const size_t a_chunk_bytes = size_t(mblocks) * rm * std::max(kc_even, 1) * sizeof(float);
+  const size_t lp_bytes = size_t(pcount) * kc_even * nb * sizeof(float);
+  const bool lpanel = fused && rt.simd() == 8 && K > 0 && a_chunk_bytes <= a_budget * 5 / 4 &&
+                      lp_bytes <= std::min(kLocalPanelMax, rt.info().local_mem / 2);
+  // Otherwise row-block groups whose packed A fits the budget, of even size.
   const int group_max =
-      std::max(1, int(std::min<size_t>(size_t(mblocks), a_budget / (size_t(rm) * std::max(kc_even, 1) * 4))));
+      lpanel ? mblocks
+             : std::max(1, int(std::min<size_t>(size_t(mblocks), a_budget / (size_t(rm) * std::max(kc_even, 1) * 4))));
   const int ngroups = int(cdiv(size_t(mblocks), size_t(group_max)));
   const int group = int(cdiv(size_t(mblocks), size_t(ngroups)));
+  cl_kernel kmm_l = lpanel ? rt.kernel("gemm_cpu", "gemm_micro", opts + " -DLPANEL") : nullptr;
 
   for (int k0 = 0; k0 == 0 || k0 < K; k0 += kc_even) {
     const int kc = std::min(kc_even, K - k0);
@@ -173,11 +200,19 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
       const size_t panel_bytes = size_t(std::max(kc, 1)) * nb * sizeof(float) * bbatch;
       const size_t budget = fused ? kFusedBpBudget : kBpBudget;
       const size_t chunk_min = fused ? std::min(nblocks_all, cdiv(kFusedMinPanels, size_t(d.batch))) : 1;
-      const size_t chunk_blocks = std::max(chunk_min, std::min(nblocks_all, budget / panel_bytes));
+      const size_t chunk_blocks = lpanel ? nblocks_all : std::max(chunk_min, std::min(nblocks_all, budget / panel_bytes));
       for (size_t nb0 = 0; nb0 < nblocks_all; nb0 += chunk_blocks) {
         const size_t nbc = std::min(chunk_blocks, nblocks_all - nb0);
         const int nbase = int(nb0 * nb);
         const long strideBp = (!fused && d.strideB == 0) ? 0 : long(nbc) * panelB;
+        if (lpanel) {  // one group, every work-item packs its own panels
+          rt.set_profile_tag(tag);
+          launch(kmm_l, {1, cdiv(nbc, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta, ap->mem(),
+                 strideAp, detail::LocalBytes{size_t(pcount) * panelB * sizeof(float)}, long(0), panelB, nb, long(0), 0,
+                 nbase, C, d.offC, d.ldc, d.strideC, 0, mblocks, 1, int(d.tb), B, offB, d.ldb, d.strideB, pcount,
+                 int(nbc), ctr);
+          continue;
+        }
         BufferPtr bp = rt.alloc(std::max<size_t>(1, bbatch * nbc * size_t(panelB)) * sizeof(float));
         if (!fused && kc > 0)
           launch(kpb, {d.tb ? nbc : 1, cdiv(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N, kc,

@@ -121,8 +121,11 @@ static DeviceInfo query(cl_platform_id p, cl_device_id d, int pi, int di) {
   cl_ulong gm = 0, ma = 0;
   cl_check(clGetDeviceInfo(d, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof(gm), &gm, nullptr), "clGetDeviceInfo");
   cl_check(clGetDeviceInfo(d, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof(ma), &ma, nullptr), "clGetDeviceInfo");
+  cl_ulong lm = 0;
+  cl_check(clGetDeviceInfo(d, CL_DEVICE_LOCAL_MEM_SIZE, sizeof(lm), &lm, nullptr), "clGetDeviceInfo(CL_DEVICE_LOCAL_MEM_SIZE)");
   info.global_mem = gm;
   info.max_alloc = ma;
+  info.local_mem = lm;
   cl_check(clGetDeviceInfo(d, CL_DEVICE_MAX_WORK_GROUP_SIZE, sizeof(size_t), &info.max_work_group, nullptr),
            "clGetDeviceInfo");
   cl_uint cu = 0;
@@ -277,8 +280,12 @@ cl_program Runtime::program(const std::string& name, const std::string& options)
 }
 
 cl_program Runtime::compile(const std::string& label, const std::string& source, const std::string& options) {
-  const char* text = source.c_str();
-  size_t len = source.size();
+  // PoCL's clang warns at every float16 call on AVX2 ("changes the ABI"); these are calls inside
+  // one kernel binary, so the ABI never meets other code. #line keeps the build log's line numbers.
+  const bool pocl = info_.platform_name.find("Portable Computing Language") != std::string::npos;
+  const std::string full = pocl ? "#pragma clang diagnostic ignored \"-Wpsabi\"\n#line 1\n" + source : source;
+  const char* text = full.c_str();
+  size_t len = full.size();
   cl_int err = CL_SUCCESS;
   cl_program p = clCreateProgramWithSource(ctx_, 1, &text, &len, &err);
   cl_check(err, "clCreateProgramWithSource");

@@ -36,7 +36,7 @@ struct DeviceInfo {
   int platform = 0, device = 0;
   std::string platform_name, name, vendor, driver_version, version;
   bool is_gpu = false, is_cpu = false;
-  size_t global_mem = 0, max_alloc = 0, max_work_group = 0;
+  size_t global_mem = 0, max_alloc = 0, max_work_group = 0, local_mem = 0;
   int compute_units = 0;
   int native_floats = 0;  // CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT (PoCL: 16 with AVX-512, 8 with AVX2)
 };
@@ -153,6 +153,11 @@ inline void set_arg(cl_kernel k, cl_uint i, long v) {
   cl_long x = v;
   cl_check(clSetKernelArg(k, i, sizeof(cl_long), &x), "clSetKernelArg");
 }
+// a __local buffer of n bytes (the argument has no value; each work-group gets its own)
+struct LocalBytes {
+  size_t n;
+};
+inline void set_arg(cl_kernel k, cl_uint i, LocalBytes b) { cl_check(clSetKernelArg(k, i, b.n, nullptr), "clSetKernelArg"); }
 inline void set_args(cl_kernel, cl_uint) {}
 template <class T, class... R>
 void set_args(cl_kernel k, cl_uint i, T v, R... rest) {

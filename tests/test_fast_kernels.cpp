@@ -178,6 +178,10 @@ std::vector<Case> gemm_cases() {
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 16, 12400, 5, 1.f, t == 1 ? 0.5f : 0.f, 1, 0, 3});  // 8 x 48 tile
   }
   cs.push_back(Case{false, false, 25, 4100, 7, 1.f, 0.f, 2, 0, 0, false, true});
+  // few rows, N >= 4096: at 8 floats the 4 x 16 tile (M = 20, 32) and __local panels, over 3 K chunks
+  for (int t = 0; t < 4; ++t)
+    cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 20, 4100, 700, 1.f, t == 1 ? 0.5f : 0.f, 2, 1, 3, false, t == 3});
+  cs.push_back(Case{false, false, 32, 4112, 288, 1.f, 0.f});
   for (int t = 0; t < 4; ++t) {  // long K, few tiles: split-K partial products (with a remainder range)
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 17, 31, 5003, -0.75f, t % 2 ? 0.5f : 0.f, 1, 2, 7});
     cs.push_back(Case{(t & 1) != 0, (t & 2) != 0, 64, 288, 4100, 1.f, 1.f});  // a weight-gradient shape
