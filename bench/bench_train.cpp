@@ -86,6 +86,11 @@ int main(int argc, char** argv) {
     for (int c : o.chunk_pairs) b.push_back(random_batch(c, rng));
     rt.reset_peak();
     tr.step(b), tr.step(b);  // warm-up: kernel builds, pool
+    {  // ... and a D step of a fresh trainer, as each rep below makes one: its Adam state's
+       // arenas stay in the pool, so the timed steps pay no first-touch page faults
+      Trainer warm(m, plain_opt);
+      warm.step(b);
+    }
     rt.finish();
     rt.reset_profile();  // SEMM_PROFILE: steady state only (warm-up launches pay first-touch page faults)
     double d = 1e30, g = 1e30, r1 = 1e30, peak_d = 0, peak_r1 = 0, peak_g = 0;
