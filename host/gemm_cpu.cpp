@@ -19,11 +19,12 @@
 //   as long contiguous runs. A tall, narrow problem (few panels, M >= 4 N) is solved as
 //   C^T = op(B)^T op(A)^T with a transposed store. A single row block with B not transposed
 //   reads B in place (no reuse to win).
-//   8-float devices, fused, one row-block group: the work-item packs its panels into __local
-//   memory (-DLPANEL build) instead of a global scratch slot. PoCL's CPU driver gives each thread
-//   one local area, reused by every work-group it runs, so the packed copy stays in that core's
-//   cache and is never written back to memory; and there is no scratch, so one launch covers all
-//   panels of a K chunk.
+//   8-float devices, fused: the work-item packs its panels into __local memory (-DLPANEL build)
+//   instead of a global scratch slot, and runs every row block against them (one group; A then
+//   streams from L3 when it exceeds the L2 budget). PoCL's CPU driver gives each thread one local
+//   area, reused by every work-group it runs, so the packed copy stays in that core's cache and is
+//   never written back to memory; and there is no scratch, so one launch covers all panels of a
+//   K chunk.
 //   Kernel arguments are sticky on the shared cl_kernel: every launch sets all of them.
 #include <algorithm>
 #include <cstdlib>
@@ -73,11 +74,14 @@ constexpr int kFusedPanels = 4;                     // panels per fused work-ite
 constexpr size_t kFusedBpBudget = size_t(8) << 20;  // bytes of B panels per fused launch
 // LPANEL: in-run alternation against global scratch, 4 runs, speed ratios (2-core Zen 3):
 // m32 n65536 k288 1.05-1.10, m64 n16384 k576 1.04-1.12, m64 n65536 k576 1.04-1.10, m128 n4096
-// k1152 1.04-1.08, m128 n65536 k1152 0.98-1.16, m512 n64 k4608 1.01-1.05. Repacking the panel
-// for every row-block group instead was slower (m512 n256 k4608 0.90-0.93, 2048^3 0.88-0.93), so
-// LPANEL needs one group; A may exceed its budget by a quarter for that (m256 n4096 k2304:
-// 1.07-1.11). Not measured on 16-float devices, so used on 8-float ones only.
+// k1152 1.04-1.08, m128 n65536 k1152 0.98-1.16, m512 n64 k4608 1.01-1.05, 256^3 1.04-1.12.
+// Repacking the panel for every row-block group was slower (m512 n256 k4608 0.90-0.93, 2048^3
+// 0.88-0.93), so LPANEL runs one group, A streaming from L3, against the L2-sized groups of global
+// panels (5 runs): 1024^3 1.01-1.07, 2048^3 1.03-1.15, m512 n256 k4608 1.06-1.14, m512 n4096
+// k4608 0.98-1.11; an A chunk of 8.4 MB (m4096 n2048 k1024) 1.08, 16.8 MB 1.01, 33.6 MB (past
+// the 32 MiB L3) 0.85, hence kLocalPanelAMax. Not measured on 16-float devices: 8-float only.
 constexpr size_t kLocalPanelMax = size_t(256) << 10;  // bytes of __local panels, at most (and half the device's)
+constexpr size_t kLocalPanelAMax = size_t(8) << 20;   // bytes of a packed A chunk, at most (and half the L3)
 constexpr size_t kBpBudget = size_t(1) << 20;       // bytes of packed B per N chunk (separate packing)
 constexpr int kSplitMinK = 1024;                    // split K only into ranges at least this long
 constexpr size_t kSplitMaxTiles = 64;               // ... and only when C has fewer tiles than this
@@ -162,10 +166,11 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(kc_min, a_budget / a_row_bytes)));
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
-  // LPANEL (see the top): all row blocks in one group, A within 5/4 of its budget.
+  // LPANEL (see the top): all row blocks in one group, the A chunk well within L3.
   const size_t a_chunk_bytes = size_t(mblocks) * rm * std::max(kc_even, 1) * sizeof(float);
   const size_t lp_bytes = size_t(pcount) * kc_even * nb * sizeof(float);
-  const bool lpanel = fused && rt.simd() == 8 && K > 0 && a_chunk_bytes <= a_budget * 5 / 4 &&
+  const size_t lp_a_max = rt.l3_bytes() ? std::min(kLocalPanelAMax, rt.l3_bytes() / 2) : kLocalPanelAMax;
+  const bool lpanel = fused && rt.simd() == 8 && K > 0 && a_chunk_bytes <= lp_a_max &&
                       lp_bytes <= std::min(kLocalPanelMax, rt.info().local_mem / 2);
   // Otherwise row-block groups whose packed A fits the budget, of even size.
   const int group_max =

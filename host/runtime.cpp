@@ -248,6 +248,8 @@ Runtime::Runtime(const std::string& spec) {
   if (info_.is_cpu) {
     const long l2 = sysconf(_SC_LEVEL2_CACHE_SIZE);
     if (l2 >= (64 << 10)) l2_bytes_ = size_t(l2);
+    const long l3 = sysconf(_SC_LEVEL3_CACHE_SIZE);
+    if (l3 > 0) l3_bytes_ = size_t(l3);
   }
   const char* quiet = std::getenv("SEMM_QUIET");
   verbose_ = !(quiet && *quiet && std::string(quiet) != "0");

@@ -87,6 +87,8 @@ class Runtime {
   void set_simd(int floats) { simd_ = floats; }
   // Bytes of one core's L2 cache on a CPU device (the host's, from sysconf), for cache blocking.
   size_t l2_bytes() const { return l2_bytes_; }
+  // ... and of the last-level (L3) cache, 0 when the host does not say (or on other devices).
+  size_t l3_bytes() const { return l3_bytes_; }
   void set_flavor(KernelFlavor f) { flavor_ = f; }
   bool verbose() const { return verbose_; }
 
@@ -131,7 +133,7 @@ class Runtime {
   DeviceInfo info_;
   KernelFlavor flavor_ = KernelFlavor::Cpu;
   int simd_ = 16;
-  size_t l2_bytes_ = size_t(1) << 20;
+  size_t l2_bytes_ = size_t(1) << 20, l3_bytes_ = 0;
   bool verbose_ = true;
   bool profiling_ = false;
   bool profile_shapes_ = false;
