@@ -14,7 +14,8 @@
 //   wp:  weights packed by pack_w_oc, wp[ob][ci][t][j] = wt(ob*16VN + j, ci, t) (0 past OUTC),
 //   y:   (N, OUTC, OH, W).
 // Builds: -DRP -DVN -DW (output width) -DS (stride) -DSW, so every pixel offset is a constant
-// (a build per layer width; SW as an argument measured 6-9 % slower at c512 8^2).
+// (a build per layer width; SW as an argument measured 6-9 % slower at c512 8^2); -DPFX=<columns>
+// prefetches the input ahead (host/conv_direct_cpu.cpp says where).
 #ifndef RP
 #define RP 8
 #endif
@@ -105,6 +106,12 @@ void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __gl
 #pragma unroll
     for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
   for (int ci = 0; ci < INC; ++ci) {
+#ifdef PFX
+    // wide stride-2 inputs: each of the INC x 3 row streams moves on a line every two tiles, more
+    // streams than the hardware prefetchers follow; fetch the lines of a tile PFX columns ahead
+#pragma unroll
+    for (int ky = 0; ky < 3; ++ky) __builtin_prefetch(xs + ky * SW + PFX, 0, 3);
+#endif
 #pragma unroll
     for (int ky = 0; ky < 3; ++ky)
 #pragma unroll

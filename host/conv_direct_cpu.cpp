@@ -214,6 +214,10 @@ bool rows_in_place(int C, int SH, int SW, int W) {
 //   were slower (c512 8^2: 57 vs 43 ms for the same launches). Training (bench_train, 3
 //   alternations with SEMM_CONV_OC=0): 7.29-7.46 vs 7.67-7.92 s per iteration.
 constexpr int kOcMaxW = 16, kOcMaxInC = 64;
+// Stride-2 input prefetch. In-run alternation, 8-float tiles (2-core Zen 3), speed ratios with
+// prefetch 64 columns ahead: c32 -> 64 from 257^2 batch 4 1.24-1.33 (5 runs), c64 -> 128 from
+// 129^2 0.92-1.20, c128 from 65^2 and narrower 0.85-1.05; 32 columns ahead 1.06-1.24, 128: 1.15-1.28.
+constexpr int kOcPrefetchMinSW = 256, kOcPrefetchCols = 64;
 constexpr long kOcMinPixels = 64;
 // SEMM_CONV_OC=0: never (A/B runs); =all: wherever the shape allows (tests).
 std::atomic<int>& oc_mode() {
@@ -243,6 +247,11 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
   const int SW = stride == 1 ? OW + 2 : IW, XS = stride == 1 ? padded_plane(OH, OW) : IH * IW;
   const std::string opts = "-DRP=" + std::to_string(sh.oc_rp) + " -DVN=" + std::to_string(sh.oc_vn) + " -DW=" +
                            std::to_string(OW) + " -DS=" + std::to_string(stride) + " -DSW=" + std::to_string(SW);
+  // Stride 2 from rows of at least kOcPrefetchMinSW floats: the input prefetched kOcPrefetchCols
+  // columns ahead (cl/conv_ocvec_cpu.cl, PFX); measured on 8-float devices only, so there only.
+  const std::string pfx = rt.simd() == 8 && stride == 2 && SW >= kOcPrefetchMinSW
+                              ? " -DPFX=" + std::to_string(kOcPrefetchCols)
+                              : "";
   const int OB = int(cdiv(size_t(OUTC), 16 * sh.oc_vn));
   BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * sh.oc_vn * sizeof(float));
   // work-items (16 k's of the forward weight, ob) or (ob, in channel of the transposed one)
@@ -250,7 +259,7 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
          {1, 1}, INC, OUTC, flip, w, wpk->mem());
   tag_conv(N, INC, OUTC, OH, OW, flip == 1 ? " bwd_data" : stride == 2 ? " s2" : "");
-  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts), {size_t(OH) * OW / sh.oc_rp, size_t(OB), size_t(N)},
+  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts + pfx), {size_t(OH) * OW / sh.oc_rp, size_t(OB), size_t(N)},
          {1, 1, 1}, INC, OUTC, OH, XS, xp, wpk->mem(), out);
 }
 
