@@ -107,7 +107,7 @@ void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __gl
     for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
   for (int ci = 0; ci < INC; ++ci) {
 #ifdef PFX
-    // wide stride-2 inputs: each of the INC x 3 row streams moves on a line every two tiles, more
+    // stride-2 inputs: each of the INC x 3 row streams moves on a line every two tiles, more
     // streams than the hardware prefetchers follow; fetch the lines of a tile PFX columns ahead
 #pragma unroll
     for (int ky = 0; ky < 3; ++ky) __builtin_prefetch(xs + ky * SW + PFX, 0, 3);

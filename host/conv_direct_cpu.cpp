@@ -214,10 +214,13 @@ bool rows_in_place(int C, int SH, int SW, int W) {
 //   were slower (c512 8^2: 57 vs 43 ms for the same launches). Training (bench_train, 3
 //   alternations with SEMM_CONV_OC=0): 7.29-7.46 vs 7.67-7.92 s per iteration.
 constexpr int kOcMaxW = 16, kOcMaxInC = 64;
-// Stride-2 input prefetch. In-run alternation, 8-float tiles (2-core Zen 3), speed ratios with
-// prefetch 64 columns ahead: c32 -> 64 from 257^2 batch 4 1.24-1.33 (5 runs), c64 -> 128 from
-// 129^2 0.92-1.20, c128 from 65^2 and narrower 0.85-1.05; 32 columns ahead 1.06-1.24, 128: 1.15-1.28.
-constexpr int kOcPrefetchMinSW = 256, kOcPrefetchCols = 64;
+// Stride-2 input prefetch, 16 columns (two tiles) ahead. In-run alternation against none, 8-float
+// tiles (2-core Zen 3), speed ratios over 5 runs, batch 4: c32 -> 64 from 257^2 1.17-1.37, c64 ->
+// 128 from 129^2 1.09-1.16, c128 -> 256 from 65^2 1.03-1.09, from 33^2 1.00-1.02 (so not below
+// 64-float rows). 8 columns ahead: 0.81-0.82 of 16 at 257^2; 64: 0.93-0.96 of 16 at 257^2 and
+// 0.85-0.96 of none from 65^2 down. The same in the transposed kernel (conv3x3t_s2_oc, streams
+// two floats per tile) was slower: 0.88-0.98 at 8, 16 or 32 columns.
+constexpr int kOcPrefetchMinSW = 64, kOcPrefetchCols = 16;
 constexpr long kOcMinPixels = 64;
 // SEMM_CONV_OC=0: never (A/B runs); =all: wherever the shape allows (tests).
 std::atomic<int>& oc_mode() {
