@@ -23,7 +23,11 @@
 #define VN 2
 #endif
 #define SEG (16 * VN)
-#define RW 3  // out channels per backward-weight work-item (RW x 9 float16 accumulators)
+// out channels per backward-weight work-item (host Shape::bw_rw): 3 for conv3x3_bwd_w (RW x 9
+// float16 accumulators), 4 for conv3x3_bwd_w8
+#ifndef RW
+#define RW 3
+#endif
 
 // Where tap (ky, kx) of the output at flattened position p reads, relative to p, and which taps
 // a build uses (host/conv_direct_cpu.cpp picks the build):
@@ -377,7 +381,8 @@ void interleave_rows(int O, int OB, int H, int W, int Wp, int Lp, __global const
   const int c1 = min(C, (cb + 1) * cc);
 
 // Partial weight gradient of one chunk (images [ng*ipc, ...), flattened pixels [pc*pch, ...)):
-// part[chunk][o][c][t] for RW out channels x cc in channels per work-item.
+// part[chunk][o][c][t] for RW out channels x cc in channels per work-item (written for RW == 3).
+#if RW == 3
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch, int pchunks, int cc,
                    __global const float* xp, __global const float* gyp, __global float* part) {
@@ -424,10 +429,16 @@ void conv3x3_bwd_w(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch,
   }
 }
 
+#endif
+
 // conv3x3_bwd_w for 8-float devices (16 ymm registers, where its 27 float16 accumulators would
 // spill): the same work-items, chunks and result, with the taps of one kernel row ky at a time in
-// RW x 3 float8 accumulators (9 registers, plus RW gy vectors and one x vector), the rows one
-// after another over the same pixel chunk (gy is then read three times, from cache).
+// RW x 3 float8 accumulators (RW = 4: 12 registers, plus the 3 x vectors and one gy vector), the
+// rows one after another over the same pixel chunk (gy is then read three times, from cache).
+// 4 out channels against 3 (9 accumulators, 3 gy vectors live; 7 loads per 12 FMAs instead of 6
+// per 9), in-run alternation, 3 runs (2-core Zen 3): c32 256^2 1.03-1.08, c64 128^2 1.05-1.08,
+// c128 64^2 and 32^2 1.03-1.16, stride 2 from 257^2 and 129^2 1.05-1.12, 256 channels and up
+// 1.00-1.05.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void conv3x3_bwd_w8(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch, int pchunks, int cc,
                     __global const float* xp, __global const float* gyp, __global float* part) {
@@ -446,14 +457,14 @@ void conv3x3_bwd_w8(int N, int C, int O, int W, int XS, int Lp, int ipc, int pch
         for (int q = q0; q < q1; q += 16) {
 #pragma unroll
           for (int h = 0; h < 2; ++h) {
-            float8 gv[RW];
+            float8 xv[3];
 #pragma unroll
-            for (int r = 0; r < RW; ++r) gv[r] = vload8(0, gi + q * RW + r * 16 + 8 * h);
+            for (int kx = 0; kx < 3; ++kx) xv[kx] = vload8(0, xs + q + 8 * h + COLOFF(kx));
 #pragma unroll
-            for (int kx = 0; kx < 3; ++kx) {
-              const float8 xv = vload8(0, xs + q + 8 * h + COLOFF(kx));
+            for (int r = 0; r < RW; ++r) {
+              const float8 g = vload8(0, gi + q * RW + r * 16 + 8 * h);
 #pragma unroll
-              for (int r = 0; r < RW; ++r) acc[r][kx] = fma(gv[r], xv, acc[r][kx]);
+              for (int kx = 0; kx < 3; ++kx) acc[r][kx] = fma(g, xv[kx], acc[r][kx]);
             }
           }
         }

@@ -36,6 +36,7 @@ struct Shape {
   int wino_min_c;      // Winograd from this many in channels ...
   long wino_min_pixels;  // ... and output pixels (N x H x W; see kWinoMinTW)
   bool rows;           // conv3x3_rows (rows read in place) where rows_in_place allows
+  int bw_rw;           // backward weight: out channels per work-item (cl/conv_direct_cpu.cl, RW)
   int seg() const { return 16 * vn; }  // output positions per direct work-item
 };
 // At 8 floats Winograd also takes 32 channels and batch-1 32^2 layers (best of 8, GFLOP/s against
@@ -44,10 +45,9 @@ struct Shape {
 // At 8 floats the stride-1 forward of a single image stays on the direct kernel (in-run
 // alternation, 3 runs, direct speed / out-channel speed): c512 8^2 1.09-1.38, c256 16^2
 // 1.16-1.18; with 4 images the out-channel kernel wins (0.90-0.92 and 0.94-1.09).
-constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 64, 4096, true};
-constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 32, 1024, false};
+constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 64, 4096, true, 3};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 32, 1024, false, 4};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
-constexpr int kRW = 3;                         // out channels per backward-weight work-item
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
 // Backward weight: pixel chunks whose gy and x rows (all channels) take this many bytes, and at
 // least this many 16-pixel steps per work-item. 2 MiB / 1600 against 1 MiB / 400 (bench_kernels,
@@ -88,7 +88,8 @@ constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own s
 // kernel at stride 1 and (its own out-channel block) stride 2, and Winograd.
 const std::string& by_shape(const std::string& o16, const std::string& o8) { return &shape() == &kShape8 ? o8 : o16; }
 std::string direct_opts(const Shape& s, bool s2) {
-  return "-DRO=" + std::to_string(s2 ? s.ro_s2 : s.ro) + " -DVN=" + std::to_string(s.vn) + (s2 ? " -DS2" : "");
+  return "-DRO=" + std::to_string(s2 ? s.ro_s2 : s.ro) + " -DVN=" + std::to_string(s.vn) + " -DRW=" +
+         std::to_string(s.bw_rw) + (s2 ? " -DS2" : "");
 }
 std::string wino_opts(const Shape& s) {
   return "-DRO=" + std::to_string(s.wino_ro) + " -DVT=" + std::to_string(s.wino_vt);
@@ -426,9 +427,10 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   cl_kernel kbw = rt.kernel("conv_direct_cpu", rt.simd() == 8 ? "conv3x3_bwd_w8" : "conv3x3_bwd_w", opts);
   cl_kernel krd = rt.kernel("conv_direct_cpu", "reduce_partials", options());
   const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW, Wp = W + wpad;
+  const int rw = shape().bw_rw;
   const int Lp = int(round_up(size_t(H) * Wp, 16));  // flattened gy plane, zero at ox >= W
-  const int OB = int(cdiv(size_t(O), kRW));
-  BufferPtr gyp = rt.alloc(size_t(N) * OB * kRW * Lp * sizeof(float));  // kRW rows interleaved per block
+  const int OB = int(cdiv(size_t(O), rw));
+  BufferPtr gyp = rt.alloc(size_t(N) * OB * rw * Lp * sizeof(float));  // rw rows interleaved per block
   launch(kil, {size_t(N) * OB}, {1}, O, OB, H, W, Wp, Lp, gy, gyp->mem());
 
   // Pixel chunks whose gy and x rows (all channels) take kBwdWChunkBytes; small planes group images.
@@ -444,7 +446,7 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   BufferPtr part;
   if (nchunks > 1) part = rt.alloc(size_t(nchunks) * len * sizeof(float));
   tag_conv(N, C, O, H, W, wpad == 1 ? " s2" : "");
-  launch(kbw, {cdiv(size_t(O), kRW), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
+  launch(kbw, {cdiv(size_t(O), rw), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
          pch, pchunks, cc, xp, gyp->mem(), nchunks > 1 ? part->mem() : gw);
   if (nchunks > 1) launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));
 }
