@@ -174,8 +174,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
                       lp_bytes <= std::min(kLocalPanelMax, rt.info().local_mem / 2);
   // Otherwise row-block groups whose packed A fits the budget, of even size.
   const int group_max =
-      lpanel ? mblocks
-             : std::max(1, int(std::min<size_t>(size_t(mblocks), a_budget / (size_t(rm) * std::max(kc_even, 1) * 4))));
+      std::max(1, int(std::min<size_t>(size_t(mblocks), a_budget / (size_t(rm) * std::max(kc_even, 1) * 4))));
   const int ngroups = int(cdiv(size_t(mblocks), size_t(group_max)));
   const int group = int(cdiv(size_t(mblocks), size_t(ngroups)));
   cl_kernel kmm_l = lpanel ? rt.kernel("gemm_cpu", "gemm_micro", opts + " -DLPANEL") : nullptr;
@@ -198,6 +197,13 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
       launch(kmm, {1, nblocks_all, size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta, ap->mem(), strideAp, B, offB,
              long(1), d.ldb, d.strideB, 1, 0, C, d.offC, d.ldc, d.strideC, 0, 1, 0, int(d.tb), B, offB, d.ldb,
              d.strideB, 1, int(nblocks_all), ctr);
+    } else if (lpanel) {  // one launch, one group: every work-item packs its own panels
+      const long panelB = long(kc) * nb;
+      rt.set_profile_tag(tag);
+      launch(kmm_l, {1, cdiv(nblocks_all, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta,
+             ap->mem(), strideAp, detail::LocalBytes{size_t(pcount) * panelB * sizeof(float)}, long(0), panelB, nb,
+             long(0), 0, 0, C, d.offC, d.ldc, d.strideC, 0, mblocks, 1, int(d.tb), B, offB, d.ldb, d.strideB, pcount,
+             int(nblocks_all), ctr);
     } else {
       // B panels in N chunks: a packed chunk (all batches) within the budget.
       const long panelB = long(kc) * nb;
@@ -205,19 +211,11 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
       const size_t panel_bytes = size_t(std::max(kc, 1)) * nb * sizeof(float) * bbatch;
       const size_t budget = fused ? kFusedBpBudget : kBpBudget;
       const size_t chunk_min = fused ? std::min(nblocks_all, cdiv(kFusedMinPanels, size_t(d.batch))) : 1;
-      const size_t chunk_blocks = lpanel ? nblocks_all : std::max(chunk_min, std::min(nblocks_all, budget / panel_bytes));
+      const size_t chunk_blocks = std::max(chunk_min, std::min(nblocks_all, budget / panel_bytes));
       for (size_t nb0 = 0; nb0 < nblocks_all; nb0 += chunk_blocks) {
         const size_t nbc = std::min(chunk_blocks, nblocks_all - nb0);
         const int nbase = int(nb0 * nb);
         const long strideBp = (!fused && d.strideB == 0) ? 0 : long(nbc) * panelB;
-        if (lpanel) {  // one group, every work-item packs its own panels
-          rt.set_profile_tag(tag);
-          launch(kmm_l, {1, cdiv(nbc, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta, ap->mem(),
-                 strideAp, detail::LocalBytes{size_t(pcount) * panelB * sizeof(float)}, long(0), panelB, nb, long(0), 0,
-                 nbase, C, d.offC, d.ldc, d.strideC, 0, mblocks, 1, int(d.tb), B, offB, d.ldb, d.strideB, pcount,
-                 int(nbc), ctr);
-          continue;
-        }
         BufferPtr bp = rt.alloc(std::max<size_t>(1, bbatch * nbc * size_t(panelB)) * sizeof(float));
         if (!fused && kc > 0)
           launch(kpb, {d.tb ? nbc : 1, cdiv(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N, kc,
