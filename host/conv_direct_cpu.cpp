@@ -67,6 +67,14 @@ constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in ch
 // Blocks of 6 out channels x 4 vectors of tiles beat 12 x 2 at batch 18 (alternating runs: c128
 // 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 were in between.
 constexpr int kWinoMinTW = 16;
+// F(4x4, 3x3) (cl/conv_wino4_cpu.cl) where the sizes are multiples of 4 and W >= 64 (whole
+// 16-tile vectors along tile rows), F(2x2) otherwise. In-run alternation at 8 floats, F(4x4)
+// speed / F(2x2) speed (2 runs): fwd c32 256^2 1.34 / 1.16-1.19 (batch 1 / 4), c64 128^2
+// 1.36-1.39 / 1.24-1.39, c128 64^2 1.07-1.15 / 1.17-1.31, c256 64^2 1.17-1.20, c512 64^2 b2
+// 1.57; bwd data c64 128^2 1.33-1.43 / 1.36-1.39, c128 64^2 1.01-1.22 / 1.42-1.50. At W = 32
+// (8 tile columns: flattened vectors, 80 % of the lanes) it was slower: c128 32^2 b4 0.84-1.01,
+// c256 32^2 0.75-0.96.
+constexpr int kWino4MinW = 64;
 // ... and over Shape::wino_min_pixels output pixels (N x H x W): below it (16 floats) the weight
 // transform and the few jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254,
 // c256 32^2 187 vs 268)
@@ -106,12 +114,13 @@ const std::string& options_wino() {
   static const std::string o16 = wino_opts(kShape16), o8 = wino_opts(kShape8);
   return by_shape(o16, o8);
 }
-// 0: direct kernel only (SEMM_WINOGRAD=0), 1: Winograd where it is faster (default), 2: wherever
-// it applies (even output sizes; SEMM_WINOGRAD=all, for tests).
+// 0: direct kernel only (SEMM_WINOGRAD=0), 1: Winograd where it is faster (default), 2: F(2x2)
+// wherever it applies (even output sizes; SEMM_WINOGRAD=all, for tests), 3: F(4x4) wherever it
+// applies (output sizes multiples of 4; SEMM_WINOGRAD=all4), 4: as 1 with F(2x2) only (=f2).
 std::atomic<int>& winograd_mode() {
   static std::atomic<int> mode{[] {
     const std::string e = std::getenv("SEMM_WINOGRAD") ? std::getenv("SEMM_WINOGRAD") : "";
-    return e == "0" ? 0 : e == "all" ? 2 : 1;
+    return e == "0" ? 0 : e == "all" ? 2 : e == "all4" ? 3 : e == "f2" ? 4 : 1;
   }()};
   return mode;
 }
@@ -127,11 +136,16 @@ std::atomic<int>& rows_mode() {
 
 // Whether Winograd takes an N x INC -> H x W stride-1 forward / backward data (input bordered by
 // spad), or the weight gradient of an N x C -> O, H x W layer (whole 16-tile vectors along rows).
-bool wino_conv_applies(int N, int INC, int H, int W, int spad) {
+// The tile size it takes (2 or 4; 0: not Winograd).
+int wino_conv_kind(int N, int INC, int H, int W, int spad) {
   const int mode = winograd_mode().load();
-  if (mode == 0 || H % 2 || W % 2 || spad > 2) return false;
+  if (mode == 0 || H % 2 || W % 2 || spad > 2) return 0;
+  const bool four = H % 4 == 0 && W % 4 == 0;
+  if (mode == 2) return 2;
+  if (mode == 3) return four ? 4 : 0;
   const Shape& sh = shape();
-  return mode == 2 || (INC >= sh.wino_min_c && W / 2 >= kWinoMinTW && long(N) * H * W >= sh.wino_min_pixels);
+  if (INC < sh.wino_min_c || W / 2 < kWinoMinTW || long(N) * H * W < sh.wino_min_pixels) return 0;
+  return four && W >= kWino4MinW && mode == 1 ? 4 : 2;
 }
 bool wino_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
@@ -353,32 +367,30 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
 // F(2x2, 3x3); false (nothing queued) where the direct kernel is the faster one.
 bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH, int SW, int spad, cl_mem w, int flip,
                       cl_mem out) {
-  if (!wino_conv_applies(N, INC, H, W, spad)) return false;
+  const int kind = wino_conv_kind(N, INC, H, W, spad);
+  if (kind == 0) return false;
+  const Shape& sh = shape();
+  if (kind == 4) {
+    detail::conv3x3_winograd4({N, INC, OUTC, H, W, src, SH, SW, spad, w, flip, out, sh.wino_ro, sh.wino_vt,
+                               kWinoItems, [&] {
+                                 tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data (Winograd 4x4)" : " (Winograd 4x4)");
+                               }});
+    return true;
+  }
   auto& rt = Runtime::get();
-  const int TH = H / 2, TW = W / 2, TWp = TW + 1;
+  const int TH = H / 2, TW = W / 2;
   BufferPtr xq = phase_split(N * INC, SH, SW, spad, TH, TW, src);
   const int PQ = phase_plane(TH, TW);
-  // Vectors of 16 tiles along tile rows unless the row tails waste more lanes than flattening.
-  const int nvr = int(cdiv(size_t(TW), 16));
-  const double row_use = double(TW) / (nvr * 16.0);
-  const double flat_use = double(TH) * TW / double(round_up(size_t(TH) * TWp, 16));
-  const int rowmode = TW >= 16 && row_use >= flat_use;
-  const size_t nvec = rowmode ? size_t(TH) * nvr : cdiv(size_t(TH) * TWp, 16);
-  const Shape& sh = shape();
-  const int nblk = int(cdiv(nvec, sh.wino_vt));
   const int OBN = int(cdiv(size_t(OUTC), sh.wino_ro));
-  // Few jobs (small images): split the out-channel blocks too, while each keeps >= 4 of them.
-  int nobg = 1;
-  while (size_t(N) * nblk * nobg < kWinoItems && OBN / (2 * nobg) >= 4) nobg *= 2;
-  const size_t jobs = size_t(N) * nblk * nobg, items = std::min(jobs, kWinoItems);
+  const detail::WinoJobs j = detail::wino_jobs(N, TH, TW, sh.wino_vt, OBN, kWinoItems);
   const int TB = 16 * sh.wino_vt;
   BufferPtr up = rt.alloc(size_t(16) * OBN * INC * sh.wino_ro * sizeof(float));
   launch(rt.kernel("conv_wino_cpu", "wino_weights", options_wino()), {size_t(OBN), size_t(INC)}, {1, 1}, INC, OUTC,
          OBN, flip, w, up->mem());
-  BufferPtr scratch = rt.alloc(items * size_t(16) * (size_t(INC) + sh.wino_ro) * TB * sizeof(float));
+  BufferPtr scratch = rt.alloc(j.items * size_t(16) * (size_t(INC) + sh.wino_ro) * TB * sizeof(float));
   tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data (Winograd)" : " (Winograd)");
-  launch(rt.kernel("conv_wino_cpu", "wino_fwd", options_wino()), {items}, {1}, INC, OUTC, TH, TW, PQ, nblk, int(jobs),
-         OBN, rowmode, nvr, nobg, xq->mem(), up->mem(), scratch->mem(), out);
+  launch(rt.kernel("conv_wino_cpu", "wino_fwd", options_wino()), {j.items}, {1}, INC, OUTC, TH, TW, PQ, j.nblk,
+         int(j.jobs), OBN, j.rowmode, j.nvr, j.nobg, xq->mem(), up->mem(), scratch->mem(), out);
   return true;
 }
 
@@ -464,8 +476,8 @@ int set_conv_rows(int mode) { return rows_mode().exchange(mode); }
 int set_conv_oc(int mode) { return oc_mode().exchange(mode); }
 bool conv_winograd_applies(const ConvDesc& d, int pass) {
   if (!is_direct_3x3(d)) return false;
-  if (pass == 0) return wino_conv_applies(d.N, d.C, d.OH, d.OW, d.pad);
-  if (pass == 1) return wino_conv_applies(d.N, d.O, d.H, d.W, 2 - d.pad);
+  if (pass == 0) return wino_conv_kind(d.N, d.C, d.OH, d.OW, d.pad) != 0;
+  if (pass == 1) return wino_conv_kind(d.N, d.O, d.H, d.W, 2 - d.pad) != 0;
   return wino_grad_applies(d.N, d.C, d.O, d.OH, d.OW);
 }
 }  // namespace detail

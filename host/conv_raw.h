@@ -2,6 +2,8 @@
 // PyTorch cross-correlation semantics. The differentiable conv2d / conv_transpose2d /
 // conv2d_weight_grad ops are built from exactly these three.
 #pragma once
+#include <functional>
+
 #include "host/runtime.h"
 
 namespace semm {
@@ -48,6 +50,31 @@ int set_conv_oc(int mode);
 // whether the current mode runs pass 0 (forward), 1 (backward data) or 2 (weight gradient) of d
 // on the Winograd kernels
 bool conv_winograd_applies(const ConvDesc& d, int pass);
+// The jobs of a Winograd launch over N images of TH x TW tiles: vectors of 16 tiles along tile
+// rows (rowmode, nvr per row) or over the flattened tile plane, nblk jobs of vt vectors per image,
+// the OBN out-channel blocks split into nobg groups where there are few jobs, `items` work-items
+struct WinoJobs {
+  int rowmode, nvr, nblk, nobg;
+  size_t jobs, items;
+};
+WinoJobs wino_jobs(int N, int TH, int TW, int vt, int OBN, size_t max_items);
+// out (N, OUTC, H, W) = the stride-1 3x3 convolution by Winograd F(4x4, 3x3) (host/conv_wino4_cpu.cpp)
+// of src (planes of SH x SW, zero-bordered by spad <= 2 on each side, so SH + 2 spad - 2 = H), H and
+// W multiples of 4, with w ((OUTC, INC, 3, 3); flip: (INC, OUTC, 3, 3) rotated by 180 degrees, the
+// input gradient), register block ro out channels x vt vectors of 16 tiles, over `items` persistent
+// work-items; tag (if set) runs just before the main launch (SEMM_PROFILE=2 labels)
+struct Wino4Args {
+  int N, INC, OUTC, H, W;
+  cl_mem src;
+  int SH, SW, spad;
+  cl_mem w;
+  int flip;
+  cl_mem out;
+  int ro, vt;
+  size_t items;
+  std::function<void()> tag;
+};
+void conv3x3_winograd4(const Wino4Args& a);
 // gx (images n0 .. n0 + g - 1) = the adjoint of im2col applied to col (g x C*kh*kw x OH*OW)
 void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx);
 }  // namespace detail

@@ -19,12 +19,19 @@ foreach(src ${SEMM_TEST_SOURCES})
     TIMEOUT 1500)
 endforeach()
 # The parity tests (units, one training step with lazy R1) once more with every even-sized
-# stride-1 3x3 convolution on the Winograd kernels, not only the large ones.
+# stride-1 3x3 convolution on the Winograd F(2x2) kernels, not only the large ones, and once with
+# every one whose sizes are multiples of 4 on F(4x4).
 foreach(name test_golden_units test_train_step)
-  add_test(NAME ${name}_winograd COMMAND ${name})
-  set_tests_properties(${name}_winograd PROPERTIES
-    ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/${name}_winograd;SEMM_SHARED=${SEMM_SHARED_DIR};SEMM_WINOGRAD=all"
-    TIMEOUT 1500)
+  foreach(mode all all4)
+    set(run ${name}_winograd)
+    if(mode STREQUAL "all4")
+      set(run ${name}_winograd4)
+    endif()
+    add_test(NAME ${run} COMMAND ${name})
+    set_tests_properties(${run} PROPERTIES
+      ENVIRONMENT "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl_cache/${run};SEMM_SHARED=${SEMM_SHARED_DIR};SEMM_WINOGRAD=${mode}"
+      TIMEOUT 1500)
+  endforeach()
 endforeach()
 
 # The installed package works for a program outside the tree.

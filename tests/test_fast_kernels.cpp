@@ -398,6 +398,10 @@ std::vector<ConvCase> conv_cases() {
       {1, 64, 20, 6, 66, 0},  // pad 0 forward
       {1, 20, 64, 6, 66, 0},  // pad 0 backward data: gy bordered by 2 (phase_split with pad 2)
       {1, 70, 66, 3, 34, 0},  // odd output height: stays on the direct kernels
+      // Winograd F(4x4, 3x3) (cl/conv_wino4_cpu.cl; sizes multiples of 4, mode 3 below takes every
+      // such case): one tile row, out channels not a multiple of the block; flattened tile
+      // vectors; rows with a partial last vector; out-channel blocks split over work-items
+      {1, 64, 31, 4, 64},     {2, 65, 17, 8, 36},  {2, 64, 24, 8, 96},  {1, 64, 100, 4, 64},
       // stride 1 on whole-vector rows (W a multiple of 32), read in place (conv3x3_rows): first and
       // last segment of a row, interior ones, one row, packed weights (few in channels, >= 4096
       // pixels), pad 0
@@ -418,14 +422,15 @@ std::vector<ConvCase> conv_cases() {
 
 TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   std::mt19937 g(77);
-  // The default choice of kernels; Winograd (stride 1, even sizes) everywhere it applies; the
+  // The default choice of kernels; Winograd F(2x2) (stride 1, even sizes) and F(4x4) (sizes
+  // multiples of 4) everywhere they apply; the
   // direct kernels only (oc mode 0), reading rows in place where they can or from the bordered
   // copy only (rows mode 0); the out-channel-vectorised kernel everywhere it applies (oc mode 2)
   struct Modes {
     int wino, rows, oc;
   };
   for (int simd : {16, 8})
-  for (Modes m : {Modes{1, 1, 1}, Modes{2, 1, 1}, Modes{0, 1, 0}, Modes{0, 0, 0}, Modes{0, 1, 2}}) {
+  for (Modes m : {Modes{1, 1, 1}, Modes{2, 1, 1}, Modes{3, 1, 1}, Modes{0, 1, 0}, Modes{0, 0, 0}, Modes{0, 1, 2}}) {
     if (simd == 8 && m.rows == 1 && m.wino == 0 && m.oc == 0) continue;  // (no rows in place at 8: same as {0, 0, 0})
     SimdScope scope(simd);
     const int was = detail::set_conv_winograd(m.wino), was_rows = detail::set_conv_rows(m.rows),
@@ -435,7 +440,7 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
         // not affected: the weight gradient outside the default and Winograd modes; stride 2 in
         // Winograd mode
         if (m.wino == 0 && p == Pass::BwdWeight) continue;
-        if (c.stride != 1 && m.wino == 2) continue;
+        if (c.stride != 1 && m.wino >= 2) continue;
         INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
                    << " stride=" << c.stride << " pass=" << int(p) << " modes winograd " << m.wino << " rows "
                    << m.rows << " oc " << m.oc << " simd " << simd);

@@ -1,0 +1,295 @@
+// CPU-shaped Winograd F(4x4, 3x3) for stride-1 3x3 convolutions (cross-correlation), the shape of
+// cl/conv_wino_cpu.cl (F(2x2, 3x3)): work-group size 1, no local memory, no barriers, float16
+// accumulators. Y = A^T [U (.) V] A per 4x4 output tile, U = G g G^T (6x6 per (out, in) channel
+// pair, from wino4_weights), V = B^T d B of the tile's 6x6 input patch d: 36 products per 16
+// outputs, 4x fewer multiply-adds than the direct kernel (F(2x2): 2.25x). Points 0, 1, -1, 2, -2:
+//   B^T = [4 0 -5 0 1 0; 0 -4 -4 1 1 0; 0 4 -4 -1 1 0; 0 -2 -1 2 1 0; 0 2 -1 -2 1 0; 0 4 0 -5 0 1]
+//   G = [1/4 0 0; -1/6 -1/6 -1/6; -1/6 1/6 -1/6; 1/24 1/12 1/6; 1/24 -1/12 1/6; 0 0 1]
+//   A^T = [1 1 1 1 1 0; 0 1 -1 2 -2 0; 0 1 1 4 4 0; 0 1 -1 8 -8 1]
+// Input: phase_split4 of the zero-bordered input, per plane 16 phases of PQ floats, phase (a, b)
+// [i][k] = xpad[4i+a][4k+b] with row stride TWp = TW + 1: tile (ty, tx) reads rows ty, ty+1 and
+// columns tx, tx+1 of each phase, so 16 adjacent tiles are one contiguous vector per (phase, row,
+// column) offset.
+// Work-item: a loop over jobs (one job = VT vectors of 16 tiles of one image and a range of
+// out-channel blocks of RO): transform the job's input into its scratch (V: 36 x C x TB); per xi
+// and out-channel block one GEMM (RO x C) x (C x TB) into scratch M (36 x blocks x RO x TB: xi
+// outermost, so V_xi stays in L1/L2 across the blocks however many channels); then the output
+// transform. rowmode as in cl/conv_wino_cpu.cl.
+#ifndef RO
+#define RO 6
+#endif
+#ifndef VT
+#define VT 1
+#endif
+#define TB (16 * VT)  // tiles per job
+
+// (o0 .. o5) = B^T (d0 .. d5)
+#define WINO4_BT(d0, d1, d2, d3, d4, d5, o0, o1, o2, o3, o4, o5) \
+  {                                                             \
+    o0 = fma(4.f, d0, fma(-5.f, d2, d4));                        \
+    o1 = fma(-4.f, d1 + d2, d3 + d4);                            \
+    o2 = fma(4.f, d1 - d2, d4 - d3);                             \
+    o3 = fma(2.f, d3 - d1, d4 - d2);                             \
+    o4 = fma(2.f, d1 - d3, d4 - d2);                             \
+    o5 = fma(4.f, d1, fma(-5.f, d3, d5));                        \
+  }
+// (o0 .. o3) = A^T (m0 .. m5)
+#define WINO4_AT(m0, m1, m2, m3, m4, m5, o0, o1, o2, o3) \
+  {                                                     \
+    const float16 a_ = m1 + m2, b_ = m1 - m2;           \
+    const float16 c_ = m3 + m4, e_ = m3 - m4;           \
+    o0 = m0 + a_ + c_;                                  \
+    o1 = fma(2.f, e_, b_);                              \
+    o2 = fma(4.f, c_, a_);                              \
+    o3 = fma(8.f, e_, b_) + m5;                         \
+  }
+
+// Stride 1, F(4x4): dst[plane] = the 16 phases of src[plane] (H x W), phase (a, b) at
+// dst + (4a+b)*PQ, dst_ab[i][k] = src[4i+a-pad][4k+b-pad] (0 outside) for i < PH, k < Wq; the
+// rest of each phase is zero. Work-item (plane, row phase a): the four column phases from one
+// read of 64 floats of each row (split by lane mod 4); lanes past the row's end are masked, lanes
+// past Wq spill into the next phase row (written after) or the zeroed tail of the phase.
+#define PHASE_QUAD(k)                                         \
+  for (int b = 0; b < 4; ++b) {                               \
+    const int x = 4 * (k) - pad + b;                          \
+    d0[b * PQ + i * Wq + (k)] = x >= 0 && x < W ? s[x] : 0.f; \
+  }
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void phase_split4(int H, int W, int pad, int PH, int Wq, int PQ, __global const float* src, __global float* dst) {
+  const long plane = get_global_id(0), end = get_global_size(0) * H * W;  // floats of src in all
+  const int a = get_global_id(1);
+  __global float* d0 = dst + (plane * 16 + 4 * a) * PQ;  // phases (a, 0 .. 3) at d0 + b * PQ
+  const int16 lane4 = 4 * (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  for (int i = 0; i < PH; ++i) {
+    const int sy = 4 * i + a - pad;
+    if (sy < 0 || sy >= H) {
+      for (int b = 0; b < 4; ++b)
+        for (int k = 0; k < Wq; ++k) d0[b * PQ + i * Wq + k] = 0.f;
+      continue;
+    }
+    const long row = (plane * H + sy) * W;
+    __global const float* s = src + row;
+    int k = 0;
+    for (; 4 * k - pad < 0; ++k) PHASE_QUAD(k)  // columns left of the image
+    // blocks of 16 outputs per phase from s[4k - pad .. 4k - pad + 63], read in bounds of src
+    for (; k < Wq && row + 4 * k - pad + 64 <= end; k += 16) {
+      __global const float* p = s + 4 * k - pad;
+      const float16 u0 = vload16(0, p), u1 = vload16(1, p), u2 = vload16(2, p), u3 = vload16(3, p);
+      const float16 e01 = (float16)(u0.even, u1.even), e23 = (float16)(u2.even, u3.even);
+      const float16 o01 = (float16)(u0.odd, u1.odd), o23 = (float16)(u2.odd, u3.odd);
+      const int16 x0 = lane4 + (4 * k - pad);  // source column of phase 0's lanes
+      __global float* r = d0 + i * Wq + k;
+      vstore16(select((float16)(e01.even, e23.even), 0.f, x0 >= W), 0, r);
+      vstore16(select((float16)(o01.even, o23.even), 0.f, x0 + 1 >= W), 0, r + PQ);
+      vstore16(select((float16)(e01.odd, e23.odd), 0.f, x0 + 2 >= W), 0, r + 2 * PQ);
+      vstore16(select((float16)(o01.odd, o23.odd), 0.f, x0 + 3 >= W), 0, r + 3 * PQ);
+    }
+    for (; k < Wq; ++k) PHASE_QUAD(k)
+  }
+  for (int b = 0; b < 4; ++b)
+    for (int i = PH * Wq; i < PQ; ++i) d0[b * PQ + i] = 0.f;
+}
+
+// (o0 .. o5) = G (g0, g1, g2)
+#define WINO4_G(g0, g1, g2, o)                                   \
+  {                                                              \
+    o[0] = 0.25f * (g0);                                           \
+    o[1] = ((g0) + (g1) + (g2)) * (-1.f / 6);                      \
+    o[2] = ((g0) - (g1) + (g2)) * (-1.f / 6);                      \
+    o[3] = (g0) * (1.f / 24) + (g1) * (1.f / 12) + (g2) * (1.f / 6); \
+    o[4] = (g0) * (1.f / 24) - (g1) * (1.f / 12) + (g2) * (1.f / 6); \
+    o[5] = (g2);                                                   \
+  }
+// U[xi][ob][ci][r] = (G g G^T)[xi] for out channel oc = ob*RO + r (0 past OUTC), g the 3x3 kernel:
+//   flip == 0: w is (OUTC, INC, 3, 3), g = w[oc][ci]
+//   flip == 1: w is (INC, OUTC, 3, 3) (backward data), g = w[ci][oc] rotated by 180 degrees.
+// Work-item (8 in channels from 8 * ci8, ob): the transform in float8 lanes (in channels), each
+// xi's 8 x RO results written as one contiguous run.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void wino4_weights(int INC, int OUTC, int OBN, int flip, __global const float* w, __global float* up) {
+  const int c0 = 8 * get_global_id(0), ob = get_global_id(1);
+  const int nc = min(8, INC - c0);
+  float8 u[36][RO];
+  for (int r = 0; r < RO; ++r) {
+    const int oc = ob * RO + r;
+    float8 g[9];
+    for (int t = 0; t < 9; ++t) {
+      float gl[8];
+      for (int l = 0; l < 8; ++l) {
+        const int ci = min(c0 + l, INC - 1);
+        gl[l] = oc >= OUTC ? 0.f : flip ? w[((long)ci * OUTC + oc) * 9 + 8 - t] : w[((long)oc * INC + ci) * 9 + t];
+      }
+      g[t] = vload8(0, gl);
+    }
+    float8 tg[3][6];  // column j of G g
+    for (int j = 0; j < 3; ++j) WINO4_G(g[j], g[3 + j], g[6 + j], tg[j])
+    for (int i = 0; i < 6; ++i) {  // (G g) G^T
+      float8 v[6];
+      WINO4_G(tg[0][i], tg[1][i], tg[2][i], v)
+      for (int j = 0; j < 6; ++j) u[i * 6 + j][r] = v[j];
+    }
+  }
+  for (int xi = 0; xi < 36; ++xi) {
+    float run[8 * RO];
+    for (int r = 0; r < RO; ++r) {
+      float lanes[8];
+      vstore8(u[xi][r], 0, lanes);
+      for (int l = 0; l < 8; ++l) run[l * RO + r] = lanes[l];
+    }
+    __global float* o = up + (((long)xi * OBN + ob) * INC + c0) * RO;
+    if (nc == 8)
+      for (int q = 0; q < RO; ++q) vstore8(vload8(q, run), q, o);
+    else
+      for (int q = 0; q < nc * RO; ++q) o[q] = run[q];
+  }
+}
+
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int OBN, int rowmode, int nvr, int nobg,
+               int OBC, __global const float* xq, __global const float* up, __global float* scratch,
+               __global float* y) {
+  const int item = get_global_id(0), nitems = get_global_size(0);
+  const int TWp = TW + 1, H = 4 * TH, W = 4 * TW;
+  __global float* vs = scratch + (long)item * (36 * C * TB + 36 * OBC * RO * TB);
+  __global float* ms = vs + 36 * C * TB;
+  for (int job = item; job < total; job += nitems) {
+    const int obg = job % nobg, nb = job / nobg;
+    const int n = nb / nblk, fb = nb - n * nblk;
+    const int obs = (OBN * obg) / nobg, obe = (OBN * (obg + 1)) / nobg;
+    int pos[VT], tys[VT], txs[VT];
+#pragma unroll
+    for (int h = 0; h < VT; ++h) {
+      const int g = fb * VT + h;
+      if (rowmode) {
+        tys[h] = g / nvr, txs[h] = (g - tys[h] * nvr) * 16;
+        pos[h] = tys[h] * TWp + txs[h];
+      } else {
+        pos[h] = g * 16, tys[h] = pos[h] / TWp, txs[h] = pos[h] - tys[h] * TWp;
+      }
+      if (tys[h] >= TH) pos[h] = 0;  // a vector past the last tile (not stored): read in bounds
+    }
+    // 1. input transform: per column j of the patch B^T d[:, j], then per row t[i, :] B
+    __global const float* xn = xq + (long)n * C * 16 * PQ;
+    for (int ci = 0; ci < C; ++ci) {
+      __global const float* xc = xn + (long)ci * 16 * PQ;
+      if (ci + 1 < C) {  // the next channel's lines (as in cl/conv_wino_cpu.cl)
+        __global const float* xf = xc + 16 * PQ;
+#pragma unroll
+        for (int h = 0; h < VT; ++h)
+#pragma unroll
+          for (int q = 0; q < 32; ++q) {
+            __builtin_prefetch(xf + pos[h] + (q >> 1) * PQ + (q & 1) * TWp, 0, 3);
+            __builtin_prefetch(xf + pos[h] + (q >> 1) * PQ + (q & 1) * TWp + 16, 0, 3);
+          }
+      }
+#pragma unroll
+      for (int h = 0; h < VT; ++h) {
+        __global const float* p = xc + pos[h];
+        float16 t[6][6];
+#pragma unroll
+        for (int j = 0; j < 6; ++j) {
+          float16 d[6];
+#pragma unroll
+          for (int r = 0; r < 6; ++r) d[r] = vload16(0, p + ((r & 3) * 4 + (j & 3)) * PQ + (r >> 2) * TWp + (j >> 2));
+          WINO4_BT(d[0], d[1], d[2], d[3], d[4], d[5], t[0][j], t[1][j], t[2][j], t[3][j], t[4][j], t[5][j])
+        }
+        __global float* vo = vs + (long)ci * TB + h * 16;
+#pragma unroll
+        for (int i = 0; i < 6; ++i) {
+          float16 o[6];
+          WINO4_BT(t[i][0], t[i][1], t[i][2], t[i][3], t[i][4], t[i][5], o[0], o[1], o[2], o[3], o[4], o[5])
+#pragma unroll
+          for (int j = 0; j < 6; ++j) vstore16(o[j], 0, vo + (long)(i * 6 + j) * C * TB);
+        }
+      }
+    }
+    // 2. per chunk of OBC out-channel blocks: per xi and block (RO x C) x (C x TB) into M, then
+    // 3. the output transform of the chunk
+    for (int obc = obs; obc < obe; obc += OBC) {
+      const int obn = min(OBC, obe - obc);
+      for (int xi = 0; xi < 36; ++xi) {
+        for (int ob = obc; ob < obc + obn; ++ob) {
+          float16 acc[RO][VT];
+#pragma unroll
+          for (int r = 0; r < RO; ++r)
+#pragma unroll
+            for (int v = 0; v < VT; ++v) acc[r][v] = 0.f;
+          __global const float* vp = vs + (long)xi * C * TB;
+          __global const float* u = up + ((long)xi * OBN + ob) * C * RO;
+          for (int ci = 0; ci < C; ++ci) {
+            float16 vv[VT];
+#pragma unroll
+            for (int v = 0; v < VT; ++v) vv[v] = vload16(v, vp);
+#pragma unroll
+            for (int r = 0; r < RO; ++r) {
+              const float16 b = (float16)(u[r]);
+#pragma unroll
+              for (int v = 0; v < VT; ++v) acc[r][v] = fma(b, vv[v], acc[r][v]);
+            }
+            vp += TB;
+            u += RO;
+          }
+          __global float* mo = ms + ((long)xi * OBC + ob - obc) * RO * TB;
+#pragma unroll
+          for (int r = 0; r < RO; ++r)
+#pragma unroll
+            for (int v = 0; v < VT; ++v) vstore16(acc[r][v], v, mo + r * TB);
+        }
+      }
+      for (int ob = obc; ob < obc + obn; ++ob) {
+        const int ocn = min(RO, OUTC - ob * RO);
+        for (int r = 0; r < ocn; ++r) {
+          __global float* yo = y + ((long)n * OUTC + ob * RO + r) * H * W;
+          __global const float* mr = ms + (long)(ob - obc) * RO * TB + r * TB;
+#pragma unroll
+          for (int h = 0; h < VT; ++h) {
+            float16 s[4][6];  // A^T m, column by column
+#pragma unroll
+            for (int j = 0; j < 6; ++j) {
+              float16 m[6];
+#pragma unroll
+              for (int i = 0; i < 6; ++i) m[i] = vload16(h, mr + (long)(i * 6 + j) * OBC * RO * TB);
+              WINO4_AT(m[0], m[1], m[2], m[3], m[4], m[5], s[0][j], s[1][j], s[2][j], s[3][j])
+            }
+            float16 q[4][4];
+#pragma unroll
+            for (int i = 0; i < 4; ++i) WINO4_AT(s[i][0], s[i][1], s[i][2], s[i][3], s[i][4], s[i][5], q[i][0], q[i][1],
+                                                 q[i][2], q[i][3])
+            int ty = tys[h], tx = txs[h];
+            if (rowmode && tx + 16 <= TW && ty < TH) {
+              // row 4ty + i, columns 4(tx + l) + j: interleave the four column vectors
+              const uint16 lo = (uint16)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
+              const uint16 hi = lo + (uint16)8;
+              const uint16 p0 = (uint16)(0, 1, 16, 17, 2, 3, 18, 19, 4, 5, 20, 21, 6, 7, 22, 23);
+              const uint16 p1 = p0 + (uint16)8;
+#pragma unroll
+              for (int i = 0; i < 4; ++i) {
+                __global float* yp = yo + (4 * ty + i) * W + 4 * tx;
+                const float16 ab0 = shuffle2(q[i][0], q[i][1], lo), ab1 = shuffle2(q[i][0], q[i][1], hi);
+                const float16 cd0 = shuffle2(q[i][2], q[i][3], lo), cd1 = shuffle2(q[i][2], q[i][3], hi);
+                vstore16(shuffle2(ab0, cd0, p0), 0, yp);
+                vstore16(shuffle2(ab0, cd0, p1), 1, yp);
+                vstore16(shuffle2(ab1, cd1, p0), 2, yp);
+                vstore16(shuffle2(ab1, cd1, p1), 3, yp);
+              }
+            } else {
+              float qs[4][4][16];
+#pragma unroll
+              for (int i = 0; i < 4; ++i)
+#pragma unroll
+                for (int j = 0; j < 4; ++j) vstore16(q[i][j], 0, qs[i][j]);
+              for (int l = 0; l < 16; ++l) {
+                if (tx < TW && ty < TH) {
+                  __global float* yp = yo + (4 * ty) * W + 4 * tx;
+                  for (int i = 0; i < 4; ++i)
+                    for (int j = 0; j < 4; ++j) yp[i * W + j] = qs[i][j][l];
+                }
+                if (++tx == TWp && !rowmode) tx = 0, ++ty;
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+}
