@@ -6,15 +6,19 @@
 //   B^T = [4 0 -5 0 1 0; 0 -4 -4 1 1 0; 0 4 -4 -1 1 0; 0 -2 -1 2 1 0; 0 2 -1 -2 1 0; 0 4 0 -5 0 1]
 //   G = [1/4 0 0; -1/6 -1/6 -1/6; -1/6 1/6 -1/6; 1/24 1/12 1/6; 1/24 -1/12 1/6; 0 0 1]
 //   A^T = [1 1 1 1 1 0; 0 1 -1 2 -2 0; 0 1 1 4 4 0; 0 1 -1 8 -8 1]
-// Input: phase_split4 of the zero-bordered input, per plane 16 phases of PQ floats, phase (a, b)
-// [i][k] = xpad[4i+a][4k+b] with row stride TWp = TW + 1: tile (ty, tx) reads rows ty, ty+1 and
-// columns tx, tx+1 of each phase, so 16 adjacent tiles are one contiguous vector per (phase, row,
-// column) offset.
+// Input: phase_split4 of the zero-bordered input, per plane 16 phase planes of PQ floats with
+// row stride TW: phase (a, b)[i][k] = xpad[4i+a][4k+b] (plane 4a+b) for k < TW, and the column
+// k = TW apart at EOFF + i. Tile (ty, tx) reads rows ty, ty+1 and columns tx, tx+1 of each phase,
+// so 16 consecutive tiles of the flattened tile plane (ty * TW + tx) are one contiguous vector per
+// (phase, row, column) offset, with no lanes lost at row ends; the lanes at tx = TW - 1 of the
+// column-offset-1 reads (the patch's columns 4 and 5) take their value from the apart column.
 // Work-item: a loop over jobs (one job = VT vectors of 16 tiles of one image and a range of
-// out-channel blocks of RO): transform the job's input into its scratch (V: 36 x C x TB); per xi
-// and out-channel block one GEMM (RO x C) x (C x TB) into scratch M (36 x blocks x RO x TB: xi
-// outermost, so V_xi stays in L1/L2 across the blocks however many channels); then the output
-// transform. rowmode as in cl/conv_wino_cpu.cl.
+// out-channel blocks of RO): transform the job's input into its scratch (V: 36 x C x TB); per chunk
+// of OBC out-channel blocks, per xi and block one GEMM (RO x C) x (C x TB) into scratch M (36 x OBC
+// x RO x TB; xi outermost, so V_xi stays in L1 across the blocks), then the chunk's output
+// transform. Outputs are stored 4 tiles (16 floats of one output row) at a time when TW is a
+// multiple of 4, one tile at a time otherwise.
+#define EOFF(TH, TW) (((TH) + 1) * (TW) + 16)  // the apart column (after the over-read slack)
 #ifndef RO
 #define RO 6
 #endif
@@ -44,11 +48,11 @@
     o3 = fma(8.f, e_, b_) + m5;                         \
   }
 
-// Stride 1, F(4x4): dst[plane] = the 16 phases of src[plane] (H x W), phase (a, b) at
-// dst + (4a+b)*PQ, dst_ab[i][k] = src[4i+a-pad][4k+b-pad] (0 outside) for i < PH, k < Wq; the
-// rest of each phase is zero. Work-item (plane, row phase a): the four column phases from one
-// read of 64 floats of each row (split by lane mod 4); lanes past the row's end are masked, lanes
-// past Wq spill into the next phase row (written after) or the zeroed tail of the phase.
+// Stride 1, F(4x4): dst[plane] = the 16 phase planes of src[plane] (H x W, see above), rows
+// i < PH = TH + 1 of Wq = TW columns, the column Wq at EOFF, the rest zero. Work-item (plane, row
+// phase a): the four column phases b from one read of 64 floats of each row (split by lane mod
+// 4); lanes past the row's end are masked, lanes past Wq spill into the next phase row (written
+// after) or the zeroed slack of the plane.
 #define PHASE_QUAD(k)                                         \
   for (int b = 0; b < 4; ++b) {                               \
     const int x = 4 * (k) - pad + b;                          \
@@ -58,13 +62,16 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void phase_split4(int H, int W, int pad, int PH, int Wq, int PQ, __global const float* src, __global float* dst) {
   const long plane = get_global_id(0), end = get_global_size(0) * H * W;  // floats of src in all
   const int a = get_global_id(1);
-  __global float* d0 = dst + (plane * 16 + 4 * a) * PQ;  // phases (a, 0 .. 3) at d0 + b * PQ
+  const int eoff = PH * Wq + 16;
+  __global float* d0 = dst + (plane * 16 + 4 * a) * PQ;  // phases (a, b) at d0 + b * PQ
   const int16 lane4 = 4 * (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   for (int i = 0; i < PH; ++i) {
     const int sy = 4 * i + a - pad;
     if (sy < 0 || sy >= H) {
-      for (int b = 0; b < 4; ++b)
+      for (int b = 0; b < 4; ++b) {
         for (int k = 0; k < Wq; ++k) d0[b * PQ + i * Wq + k] = 0.f;
+        d0[b * PQ + eoff + i] = 0.f;
+      }
       continue;
     }
     const long row = (plane * H + sy) * W;
@@ -85,9 +92,15 @@ void phase_split4(int H, int W, int pad, int PH, int Wq, int PQ, __global const 
       vstore16(select((float16)(o01.odd, o23.odd), 0.f, x0 + 3 >= W), 0, r + 3 * PQ);
     }
     for (; k < Wq; ++k) PHASE_QUAD(k)
+    for (int b = 0; b < 4; ++b) {  // the apart column k = Wq
+      const int x = 4 * Wq - pad + b;
+      d0[b * PQ + eoff + i] = x < W ? s[x] : 0.f;
+    }
   }
-  for (int b = 0; b < 4; ++b)
-    for (int i = PH * Wq; i < PQ; ++i) d0[b * PQ + i] = 0.f;
+  for (int b = 0; b < 4; ++b) {
+    for (int i = PH * Wq; i < eoff; ++i) d0[b * PQ + i] = 0.f;
+    for (int i = eoff + PH; i < PQ; ++i) d0[b * PQ + i] = 0.f;
+  }
 }
 
 // (o0 .. o5) = G (g0, g1, g2)
@@ -145,28 +158,24 @@ void wino4_weights(int INC, int OUTC, int OBN, int flip, __global const float* w
 }
 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int OBN, int rowmode, int nvr, int nobg,
-               int OBC, __global const float* xq, __global const float* up, __global float* scratch,
-               __global float* y) {
+void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int OBN, int nobg, int OBC,
+                __global const float* xq, __global const float* up, __global float* scratch, __global float* y) {
   const int item = get_global_id(0), nitems = get_global_size(0);
-  const int TWp = TW + 1, H = 4 * TH, W = 4 * TW;
+  const int H = 4 * TH, W = 4 * TW, T = TH * TW, eoff = EOFF(TH, TW);
+  const int16 lane = (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   __global float* vs = scratch + (long)item * (36 * C * TB + 36 * OBC * RO * TB);
   __global float* ms = vs + 36 * C * TB;
   for (int job = item; job < total; job += nitems) {
     const int obg = job % nobg, nb = job / nobg;
     const int n = nb / nblk, fb = nb - n * nblk;
     const int obs = (OBN * obg) / nobg, obe = (OBN * (obg + 1)) / nobg;
-    int pos[VT], tys[VT], txs[VT];
+    int pos[VT], fx[VT], fy[VT], fn[VT];
 #pragma unroll
     for (int h = 0; h < VT; ++h) {
-      const int g = fb * VT + h;
-      if (rowmode) {
-        tys[h] = g / nvr, txs[h] = (g - tys[h] * nvr) * 16;
-        pos[h] = tys[h] * TWp + txs[h];
-      } else {
-        pos[h] = g * 16, tys[h] = pos[h] / TWp, txs[h] = pos[h] - tys[h] * TWp;
-      }
-      if (tys[h] >= TH) pos[h] = 0;  // a vector past the last tile (not stored): read in bounds
+      pos[h] = (fb * VT + h) * 16;
+      if (pos[h] >= T) pos[h] = 0;  // a vector past the last tile (not stored): read in bounds
+      fy[h] = pos[h] / TW, fx[h] = TW - 1 - (pos[h] - fy[h] * TW);  // first lane at tx = TW - 1
+      fn[h] = min(16, T - pos[h]);                                   // lanes of real tiles
     }
     // 1. input transform: per column j of the patch B^T d[:, j], then per row t[i, :] B
     __global const float* xn = xq + (long)n * C * 16 * PQ;
@@ -178,8 +187,8 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
         for (int h = 0; h < VT; ++h)
 #pragma unroll
           for (int q = 0; q < 32; ++q) {
-            __builtin_prefetch(xf + pos[h] + (q >> 1) * PQ + (q & 1) * TWp, 0, 3);
-            __builtin_prefetch(xf + pos[h] + (q >> 1) * PQ + (q & 1) * TWp + 16, 0, 3);
+            __builtin_prefetch(xf + pos[h] + (q >> 1) * PQ + (q & 1) * TW, 0, 3);
+            __builtin_prefetch(xf + pos[h] + (q >> 1) * PQ + (q & 1) * TW + 16, 0, 3);
           }
       }
 #pragma unroll
@@ -190,7 +199,14 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
         for (int j = 0; j < 6; ++j) {
           float16 d[6];
 #pragma unroll
-          for (int r = 0; r < 6; ++r) d[r] = vload16(0, p + ((r & 3) * 4 + (j & 3)) * PQ + (r >> 2) * TWp + (j >> 2));
+          for (int r = 0; r < 6; ++r) d[r] = vload16(0, p + ((r & 3) * 4 + (j & 3)) * PQ + (r >> 2) * TW + (j >> 2));
+          if (j >= 4)  // the lanes at tx = TW - 1 (lane fx[h] + m TW, tile row fy[h] + m)
+            for (int m = 0, l = fx[h]; l < fn[h]; ++m, l += TW) {
+#pragma unroll
+              for (int r = 0; r < 6; ++r)
+                d[r] = select(d[r], (float16)(xc[((r & 3) * 4 + j - 4) * PQ + eoff + fy[h] + m + (r >> 2)]),
+                              lane == l);
+            }
           WINO4_BT(d[0], d[1], d[2], d[3], d[4], d[5], t[0][j], t[1][j], t[2][j], t[3][j], t[4][j], t[5][j])
         }
         __global float* vo = vs + (long)ci * TB + h * 16;
@@ -255,22 +271,29 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
 #pragma unroll
             for (int i = 0; i < 4; ++i) WINO4_AT(s[i][0], s[i][1], s[i][2], s[i][3], s[i][4], s[i][5], q[i][0], q[i][1],
                                                  q[i][2], q[i][3])
-            int ty = tys[h], tx = txs[h];
-            if (rowmode && tx + 16 <= TW && ty < TH) {
-              // row 4ty + i, columns 4(tx + l) + j: interleave the four column vectors
+            const int f0 = fb * VT * 16 + h * 16;  // flattened index of lane 0's tile
+            if (f0 >= T) continue;
+            if (TW % 4 == 0 && f0 + 16 <= T) {
+              // 4 tiles of one tile row per quarter vector: rows 4ty + i, columns 4(tx + l) + j
+              // (interleave the four column vectors; per quarter 16 floats of one output row)
               const uint16 lo = (uint16)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
               const uint16 hi = lo + (uint16)8;
               const uint16 p0 = (uint16)(0, 1, 16, 17, 2, 3, 18, 19, 4, 5, 20, 21, 6, 7, 22, 23);
               const uint16 p1 = p0 + (uint16)8;
+              __global float* yq[4];
+#pragma unroll
+              for (int g = 0; g < 4; ++g) {
+                const int f = f0 + 4 * g, ty = f / TW;
+                yq[g] = yo + 4 * ty * W + 4 * (f - ty * TW);
+              }
 #pragma unroll
               for (int i = 0; i < 4; ++i) {
-                __global float* yp = yo + (4 * ty + i) * W + 4 * tx;
                 const float16 ab0 = shuffle2(q[i][0], q[i][1], lo), ab1 = shuffle2(q[i][0], q[i][1], hi);
                 const float16 cd0 = shuffle2(q[i][2], q[i][3], lo), cd1 = shuffle2(q[i][2], q[i][3], hi);
-                vstore16(shuffle2(ab0, cd0, p0), 0, yp);
-                vstore16(shuffle2(ab0, cd0, p1), 1, yp);
-                vstore16(shuffle2(ab1, cd1, p0), 2, yp);
-                vstore16(shuffle2(ab1, cd1, p1), 3, yp);
+                vstore16(shuffle2(ab0, cd0, p0), 0, yq[0] + i * W);
+                vstore16(shuffle2(ab0, cd0, p1), 0, yq[1] + i * W);
+                vstore16(shuffle2(ab1, cd1, p0), 0, yq[2] + i * W);
+                vstore16(shuffle2(ab1, cd1, p1), 0, yq[3] + i * W);
               }
             } else {
               float qs[4][4][16];
@@ -278,13 +301,11 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
               for (int i = 0; i < 4; ++i)
 #pragma unroll
                 for (int j = 0; j < 4; ++j) vstore16(q[i][j], 0, qs[i][j]);
-              for (int l = 0; l < 16; ++l) {
-                if (tx < TW && ty < TH) {
-                  __global float* yp = yo + (4 * ty) * W + 4 * tx;
-                  for (int i = 0; i < 4; ++i)
-                    for (int j = 0; j < 4; ++j) yp[i * W + j] = qs[i][j][l];
-                }
-                if (++tx == TWp && !rowmode) tx = 0, ++ty;
+              for (int l = 0; l < 16 && f0 + l < T; ++l) {
+                const int ty = (f0 + l) / TW, tx = f0 + l - ty * TW;
+                __global float* yp = yo + (4 * ty) * W + 4 * tx;
+                for (int i = 0; i < 4; ++i)
+                  for (int j = 0; j < 4; ++j) yp[i * W + j] = qs[i][j][l];
               }
             }
           }

@@ -67,14 +67,14 @@ constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in ch
 // Blocks of 6 out channels x 4 vectors of tiles beat 12 x 2 at batch 18 (alternating runs: c128
 // 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 were in between.
 constexpr int kWinoMinTW = 16;
-// F(4x4, 3x3) (cl/conv_wino4_cpu.cl) where the sizes are multiples of 4 and W >= 64 (whole
-// 16-tile vectors along tile rows), F(2x2) otherwise. In-run alternation at 8 floats, F(4x4)
-// speed / F(2x2) speed (2 runs): fwd c32 256^2 1.34 / 1.16-1.19 (batch 1 / 4), c64 128^2
-// 1.36-1.39 / 1.24-1.39, c128 64^2 1.07-1.15 / 1.17-1.31, c256 64^2 1.17-1.20, c512 64^2 b2
-// 1.57; bwd data c64 128^2 1.33-1.43 / 1.36-1.39, c128 64^2 1.01-1.22 / 1.42-1.50. At W = 32
-// (8 tile columns: flattened vectors, 80 % of the lanes) it was slower: c128 32^2 b4 0.84-1.01,
-// c256 32^2 0.75-0.96.
-constexpr int kWino4MinW = 64;
+// F(4x4, 3x3) (cl/conv_wino4_cpu.cl) where the sizes are multiples of 4, W >= 16, and the batch
+// has 2 images or W >= 64; F(2x2) or the direct kernels otherwise. In-run alternation at 8
+// floats (best of 9, one run), F(4x4) speed / the previous choice's (F(2x2); direct at 16^2),
+// batch 1 / batch 4: fwd c32 256^2 1.09 / 1.02, c64 128^2 1.21 / 1.12, c128 64^2 0.99 / 1.24,
+// c128 32^2 1.18 / 1.00, c256 32^2 0.98 / 1.21, c256 16^2 0.84 / 1.10; bwd data c32 256^2
+// 1.17 / 1.07, c64 128^2 1.10 / 1.27, c128 64^2 1.04 / 1.44, c128 32^2 1.01 / 1.07, c256 32^2
+// 0.96 / 1.18, c256 16^2 0.95 / 1.35.
+constexpr int kWino4MinW = 16, kWino4WideW = 64;
 // ... and over Shape::wino_min_pixels output pixels (N x H x W): below it (16 floats) the weight
 // transform and the few jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254,
 // c256 32^2 187 vs 268)
@@ -144,8 +144,9 @@ int wino_conv_kind(int N, int INC, int H, int W, int spad) {
   if (mode == 2) return 2;
   if (mode == 3) return four ? 4 : 0;
   const Shape& sh = shape();
-  if (INC < sh.wino_min_c || W / 2 < kWinoMinTW || long(N) * H * W < sh.wino_min_pixels) return 0;
-  return four && W >= kWino4MinW && mode == 1 ? 4 : 2;
+  if (INC < sh.wino_min_c || long(N) * H * W < sh.wino_min_pixels) return 0;
+  if (four && mode == 1 && W >= kWino4MinW && (N >= 2 || W >= kWino4WideW)) return 4;
+  return W / 2 >= kWinoMinTW ? 2 : 0;
 }
 bool wino_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
@@ -371,10 +372,9 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   if (kind == 0) return false;
   const Shape& sh = shape();
   if (kind == 4) {
+    const char* what = flip == 1 ? " bwd_data (Winograd 4x4)" : " (Winograd 4x4)";
     detail::conv3x3_winograd4({N, INC, OUTC, H, W, src, SH, SW, spad, w, flip, out, sh.wino_ro, sh.wino_vt,
-                               kWinoItems, [&] {
-                                 tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data (Winograd 4x4)" : " (Winograd 4x4)");
-                               }});
+                               kWinoItems, [&] { tag_conv(N, INC, OUTC, H, W, what); }});
     return true;
   }
   auto& rt = Runtime::get();
@@ -382,7 +382,7 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   BufferPtr xq = phase_split(N * INC, SH, SW, spad, TH, TW, src);
   const int PQ = phase_plane(TH, TW);
   const int OBN = int(cdiv(size_t(OUTC), sh.wino_ro));
-  const detail::WinoJobs j = detail::wino_jobs(N, TH, TW, sh.wino_vt, OBN, kWinoItems);
+  const detail::WinoJobs j = detail::wino_jobs(N, TH, TW, sh.wino_vt, OBN, kWinoItems, false);
   const int TB = 16 * sh.wino_vt;
   BufferPtr up = rt.alloc(size_t(16) * OBN * INC * sh.wino_ro * sizeof(float));
   launch(rt.kernel("conv_wino_cpu", "wino_weights", options_wino()), {size_t(OBN), size_t(INC)}, {1, 1}, INC, OUTC,

@@ -51,13 +51,14 @@ int set_conv_oc(int mode);
 // on the Winograd kernels
 bool conv_winograd_applies(const ConvDesc& d, int pass);
 // The jobs of a Winograd launch over N images of TH x TW tiles: vectors of 16 tiles along tile
-// rows (rowmode, nvr per row) or over the flattened tile plane, nblk jobs of vt vectors per image,
-// the OBN out-channel blocks split into nobg groups where there are few jobs, `items` work-items
+// rows (rowmode, nvr per row) or over the flattened tile plane (dense: TH x TW; otherwise with a
+// garbage lane per row), nblk jobs of vt vectors per image, the OBN out-channel blocks split into
+// nobg groups where there are few jobs, `items` work-items
 struct WinoJobs {
   int rowmode, nvr, nblk, nobg;
   size_t jobs, items;
 };
-WinoJobs wino_jobs(int N, int TH, int TW, int vt, int OBN, size_t max_items);
+WinoJobs wino_jobs(int N, int TH, int TW, int vt, int OBN, size_t max_items, bool dense);
 // out (N, OUTC, H, W) = the stride-1 3x3 convolution by Winograd F(4x4, 3x3) (host/conv_wino4_cpu.cpp)
 // of src (planes of SH x SW, zero-bordered by spad <= 2 on each side, so SH + 2 spad - 2 = H), H and
 // W multiples of 4, with w ((OUTC, INC, 3, 3); flip: (INC, OUTC, 3, 3) rotated by 180 degrees, the

@@ -14,14 +14,17 @@ namespace {
 size_t cdiv4(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
 
-WinoJobs wino_jobs(int N, int TH, int TW, int vt, int OBN, size_t max_items) {
+WinoJobs wino_jobs(int N, int TH, int TW, int vt, int OBN, size_t max_items, bool dense) {
   WinoJobs j;
-  // Vectors of 16 tiles along tile rows unless the row tails waste more lanes than flattening.
+  // F(2x2): vectors of 16 tiles along tile rows unless the row tails waste more lanes than
+  // flattening (over rows of TW + 1 phase columns); dense (F(4x4)): over the TH x TW tiles.
   j.nvr = int(cdiv4(size_t(TW), 16));
   const double row_use = double(TW) / (j.nvr * 16.0);
   const double flat_use = double(TH) * TW / double(round_up(size_t(TH) * (TW + 1), 16));
-  j.rowmode = TW >= 16 && row_use >= flat_use;
-  const size_t nvec = j.rowmode ? size_t(TH) * j.nvr : cdiv4(size_t(TH) * (TW + 1), 16);
+  j.rowmode = !dense && TW >= 16 && row_use >= flat_use;
+  const size_t nvec = dense ? cdiv4(size_t(TH) * TW, 16)
+                      : j.rowmode ? size_t(TH) * j.nvr
+                                  : cdiv4(size_t(TH) * (TW + 1), 16);
   j.nblk = int(cdiv4(nvec, size_t(vt)));
   // Few jobs (small images): split the out-channel blocks too, while each keeps >= 4 of them.
   j.nobg = 1;
@@ -33,15 +36,15 @@ WinoJobs wino_jobs(int N, int TH, int TW, int vt, int OBN, size_t max_items) {
 
 void conv3x3_winograd4(const Wino4Args& a) {
   auto& rt = Runtime::get();
-  const int TH = a.H / 4, TW = a.W / 4, TWp = TW + 1;
-  // 16 phases of (TH + 1) x (TW + 1), plus slack for the flattened vectors' over-reads
-  const int PQ = int(round_up(size_t(TH + 1) * TWp + 32, 16));
+  const int TH = a.H / 4, TW = a.W / 4;
+  // 16 phase planes of (TH + 1) x TW, slack for the last vector's over-reads, the apart column
+  const int PQ = int(round_up(size_t(TH + 1) * TW + 16 + TH + 1, 16));
   const std::string opts = "-DRO=" + std::to_string(a.ro) + " -DVT=" + std::to_string(a.vt);
   BufferPtr xq = rt.alloc(size_t(a.N) * a.INC * 16 * PQ * sizeof(float));
   launch(rt.kernel("conv_wino4_cpu", "phase_split4", opts), {size_t(a.N) * a.INC, 4}, {1, 1}, a.SH, a.SW, a.spad,
-         TH + 1, TWp, PQ, a.src, xq->mem());
+         TH + 1, TW, PQ, a.src, xq->mem());
   const int OBN = int(cdiv4(size_t(a.OUTC), a.ro));
-  const WinoJobs j = wino_jobs(a.N, TH, TW, a.vt, OBN, a.items);
+  const WinoJobs j = wino_jobs(a.N, TH, TW, a.vt, OBN, a.items, true);
   const size_t TB = size_t(16) * a.vt, MB = cdiv4(size_t(OBN), size_t(j.nobg));
   // Out-channel blocks per chunk of M: V (36 x INC x TB) and M (36 x OBC x RO x TB) in 3/4 of L2
   const size_t vbytes = size_t(36) * a.INC * TB * sizeof(float), mblock = size_t(36) * a.ro * TB * sizeof(float);
@@ -53,7 +56,7 @@ void conv3x3_winograd4(const Wino4Args& a) {
   BufferPtr scratch = rt.alloc(j.items * 36 * (size_t(a.INC) + OBC * a.ro) * TB * sizeof(float));
   if (a.tag) a.tag();
   launch(rt.kernel("conv_wino4_cpu", "wino4_fwd", opts), {j.items}, {1}, a.INC, a.OUTC, TH, TW, PQ, j.nblk, int(j.jobs),
-         OBN, j.rowmode, j.nvr, j.nobg, int(OBC), xq->mem(), up->mem(), scratch->mem(), a.out);
+         OBN, j.nobg, int(OBC), xq->mem(), up->mem(), scratch->mem(), a.out);
 }
 
 }  // namespace detail
