@@ -33,6 +33,7 @@ struct Shape {
   int oc_rp, oc_vn;    // out-channel kernel: pixels x oc_vn float16 vectors of out channels
   int oc_fwd_min_n;    // ... in the stride-1 forward from this many images
   int wino_ro, wino_vt;  // Winograd GEMM block: out channels x vectors of 16 tiles
+  int wino4_vt;          // ... F(4x4): vectors (its transformed input is 36 x C x 16 vt floats)
   int wino_min_c;      // Winograd from this many in channels ...
   long wino_min_pixels;  // ... and output pixels (N x H x W; see kWinoMinTW)
   bool rows;           // conv3x3_rows (rows read in place) where rows_in_place allows
@@ -45,8 +46,10 @@ struct Shape {
 // At 8 floats the stride-1 forward of a single image stays on the direct kernel (in-run
 // alternation, 3 runs, direct speed / out-channel speed): c512 8^2 1.09-1.38, c256 16^2
 // 1.16-1.18; with 4 images the out-channel kernel wins (0.90-0.92 and 0.94-1.09).
-constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 64, 4096, true, 3};
-constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 32, 1024, false, 4};
+// F(4x4) at 16 floats takes 2 vectors, not 4 (not measured: no AVX-512 machine since it was
+// written): at 4, a 128-channel job's transformed input (1.2 MB) would outgrow a 1 MiB L2.
+constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 2, 64, 4096, true, 3};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 1, 32, 1024, false, 4};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
 // Backward weight: pixel chunks whose gy and x rows (all channels) take this many bytes, and at
@@ -373,7 +376,7 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   const Shape& sh = shape();
   if (kind == 4) {
     const char* what = flip == 1 ? " bwd_data (Winograd 4x4)" : " (Winograd 4x4)";
-    detail::conv3x3_winograd4({N, INC, OUTC, H, W, src, SH, SW, spad, w, flip, out, sh.wino_ro, sh.wino_vt,
+    detail::conv3x3_winograd4({N, INC, OUTC, H, W, src, SH, SW, spad, w, flip, out, sh.wino_ro, sh.wino4_vt,
                                kWinoItems, [&] { tag_conv(N, INC, OUTC, H, W, what); }});
     return true;
   }
