@@ -26,6 +26,7 @@
 #define VT 1
 #endif
 #define TB (16 * VT)  // tiles per job
+#include "wino_gemm_cpu.cl"
 
 // (o0 .. o5) = B^T (d0 .. d5)
 #define WINO4_BT(d0, d1, d2, d3, d4, d5, o0, o1, o2, o3, o4, o5) \
@@ -224,33 +225,9 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
     for (int obc = obs; obc < obe; obc += OBC) {
       const int obn = min(OBC, obe - obc);
       for (int xi = 0; xi < 36; ++xi) {
-        for (int ob = obc; ob < obc + obn; ++ob) {
-          float16 acc[RO][VT];
-#pragma unroll
-          for (int r = 0; r < RO; ++r)
-#pragma unroll
-            for (int v = 0; v < VT; ++v) acc[r][v] = 0.f;
-          __global const float* vp = vs + (long)xi * C * TB;
-          __global const float* u = up + ((long)xi * OBN + ob) * C * RO;
-          for (int ci = 0; ci < C; ++ci) {
-            float16 vv[VT];
-#pragma unroll
-            for (int v = 0; v < VT; ++v) vv[v] = vload16(v, vp);
-#pragma unroll
-            for (int r = 0; r < RO; ++r) {
-              const float16 b = (float16)(u[r]);
-#pragma unroll
-              for (int v = 0; v < VT; ++v) acc[r][v] = fma(b, vv[v], acc[r][v]);
-            }
-            vp += TB;
-            u += RO;
-          }
-          __global float* mo = ms + ((long)xi * OBC + ob - obc) * RO * TB;
-#pragma unroll
-          for (int r = 0; r < RO; ++r)
-#pragma unroll
-            for (int v = 0; v < VT; ++v) vstore16(acc[r][v], v, mo + r * TB);
-        }
+        for (int ob = obc; ob < obc + obn; ++ob)
+          wino_block_gemm(C, vs + (long)xi * C * TB, up + ((long)xi * OBN + ob) * C * RO,
+                          ms + ((long)xi * OBC + ob - obc) * RO * TB);
       }
       for (int ob = obc; ob < obc + obn; ++ob) {
         const int ocn = min(RO, OUTC - ob * RO);

@@ -21,6 +21,7 @@
 #define VT 4
 #endif
 #define TB (16 * VT)  // tiles per job
+#include "wino_gemm_cpu.cl"
 
 // V = B^T d B for 16 adjacent tiles (one vector per xi = 4i + j) of one channel's phase planes
 // at p (plane stride PQ, row stride TWp); STORE(xi, vector) writes it. (A macro: PoCL keeps arrays
@@ -121,33 +122,8 @@ void wino_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int 
     }
     // 2. per out-channel block: 16 GEMMs (RO x C) x (C x TB), then the output transform
     for (int ob = obs; ob < obe; ++ob) {
-      for (int xi = 0; xi < 16; ++xi) {
-        float16 acc[RO][VT];
-#pragma unroll
-        for (int r = 0; r < RO; ++r)
-#pragma unroll
-          for (int v = 0; v < VT; ++v) acc[r][v] = 0.f;
-        __global const float* vp = vs + (long)xi * C * TB;
-        __global const float* u = up + ((long)xi * OBN + ob) * C * RO;
-        for (int ci = 0; ci < C; ++ci) {
-          float16 vv[VT];
-#pragma unroll
-          for (int v = 0; v < VT; ++v) vv[v] = vload16(v, vp);
-#pragma unroll
-          for (int r = 0; r < RO; ++r) {
-            const float16 b = (float16)(u[r]);
-#pragma unroll
-            for (int v = 0; v < VT; ++v) acc[r][v] = fma(b, vv[v], acc[r][v]);
-          }
-          vp += TB;
-          u += RO;
-        }
-        __global float* mo = ms + (long)xi * RO * TB;
-#pragma unroll
-        for (int r = 0; r < RO; ++r)
-#pragma unroll
-          for (int v = 0; v < VT; ++v) vstore16(acc[r][v], v, mo + r * TB);
-      }
+      for (int xi = 0; xi < 16; ++xi)
+        wino_block_gemm(C, vs + (long)xi * C * TB, up + ((long)xi * OBN + ob) * C * RO, ms + (long)xi * RO * TB);
       // output transform
       const int ocn = min(RO, OUTC - ob * RO);
       for (int r = 0; r < ocn; ++r) {

@@ -276,7 +276,27 @@ cl_program Runtime::program(const std::string& name, const std::string& options)
   auto& src = detail::embedded_kernels();
   auto s = src.find(name);
   if (s == src.end()) throw std::runtime_error("no embedded kernel source cl/" + name + ".cl");
-  cl_program p = compile("cl/" + name + ".cl", s->second, options);
+  // Lines `#include "x.cl"` take the embedded cl/x.cl (one level: code shared by kernel files).
+  std::string text;
+  size_t at = 0;
+  const std::string& body = s->second;
+  while (at < body.size()) {
+    size_t end = body.find('\n', at);
+    if (end == std::string::npos) end = body.size();
+    const std::string line = body.substr(at, end - at);
+    const std::string tag = "#include \"";
+    if (line.compare(0, tag.size(), tag) == 0 && line.size() > tag.size() + 4 &&
+        line.compare(line.size() - 4, 4, ".cl\"") == 0) {
+      const std::string inc = line.substr(tag.size(), line.size() - tag.size() - 4);
+      auto f = src.find(inc);
+      if (f == src.end()) throw std::runtime_error("cl/" + name + ".cl includes cl/" + inc + ".cl, which is not embedded");
+      text += f->second + "\n";
+    } else {
+      text += line + "\n";
+    }
+    at = end + 1;
+  }
+  cl_program p = compile("cl/" + name + ".cl", text, options);
   programs_[key] = p;
   return p;
 }
