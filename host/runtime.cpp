@@ -289,7 +289,8 @@ cl_program Runtime::program(const std::string& name, const std::string& options)
         line.compare(line.size() - 4, 4, ".cl\"") == 0) {
       const std::string inc = line.substr(tag.size(), line.size() - tag.size() - 4);
       auto f = src.find(inc);
-      if (f == src.end()) throw std::runtime_error("cl/" + name + ".cl includes cl/" + inc + ".cl, which is not embedded");
+      if (f == src.end())
+        throw std::runtime_error("cl/" + name + ".cl includes cl/" + inc + ".cl, which is not embedded");
       text += f->second + "\n";
     } else {
       text += line + "\n";
