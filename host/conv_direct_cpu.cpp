@@ -368,7 +368,8 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
 }
 // out (N, OUTC, H, W) = the stride-1 3x3 convolution of src (planes of SH x SW, zero-bordered by
 // spad on each side, so SH + 2 spad - 2 = H) with w (flip as in conv3x3_bordered), by Winograd
-// F(2x2, 3x3); false (nothing queued) where the direct kernel is the faster one.
+// F(4x4, 3x3) or F(2x2, 3x3) (wino_conv_kind); false (nothing queued) where the direct kernel is
+// the faster one.
 bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH, int SW, int spad, cl_mem w, int flip,
                       cl_mem out) {
   const int kind = wino_conv_kind(N, INC, H, W, spad);

@@ -37,9 +37,10 @@ namespace detail {
 BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src);
 // the four phases of each H x W plane for an OH x OW stride-2 3x3 output (zero pad 0 or 1)
 BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src);
-// Winograd F(2x2, 3x3) for the stride-1 3x3 passes: 0 never (as SEMM_WINOGRAD=0),
-// 1 where it is faster than the direct kernel (the default), 2 wherever it applies (even output
-// sizes); returns the previous mode
+// Winograd for the stride-1 3x3 passes: 0 never (as SEMM_WINOGRAD=0), 1 F(4x4) or F(2x2) where
+// faster than the direct kernel (the default), 2 F(2x2) wherever it applies (even output sizes),
+// 3 F(4x4) wherever it applies (sizes multiples of 4), 4 as 1 with F(2x2) only; returns the
+// previous mode
 int set_conv_winograd(int mode);
 // stride-1 direct kernels on whole-vector rows: 1 read the input in place (the default), 0 always
 // from a zero-bordered copy (as SEMM_CONV_ROWS=0); returns the previous mode

@@ -1,6 +1,7 @@
 // Winograd F(4x4, 3x3) for the stride-1 3x3 forward and input gradient (cl/conv_wino4_cpu.cl):
 // the 16-phase split of the zero-bordered input, the 6x6 weight transform, and one launch of
-// persistent work-items over (image, 16-tile vectors, out-channel group) jobs. The choice of
+// persistent work-items over (image, 16-tile vectors, out-channel group) jobs; and the job split
+// shared with F(2x2) (wino_jobs). The choice of
 // F(4x4) over F(2x2) or the direct kernels is made in host/conv_direct_cpu.cpp.
 #include <algorithm>
 #include <string>
@@ -11,21 +12,21 @@ namespace semm {
 namespace detail {
 
 namespace {
-size_t cdiv4(size_t a, size_t b) { return (a + b - 1) / b; }
+size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
 
 WinoJobs wino_jobs(int N, int TH, int TW, int vt, int OBN, size_t max_items, bool dense) {
   WinoJobs j;
   // F(2x2): vectors of 16 tiles along tile rows unless the row tails waste more lanes than
   // flattening (over rows of TW + 1 phase columns); dense (F(4x4)): over the TH x TW tiles.
-  j.nvr = int(cdiv4(size_t(TW), 16));
+  j.nvr = int(ceil_div(size_t(TW), 16));
   const double row_use = double(TW) / (j.nvr * 16.0);
   const double flat_use = double(TH) * TW / double(round_up(size_t(TH) * (TW + 1), 16));
   j.rowmode = !dense && TW >= 16 && row_use >= flat_use;
-  const size_t nvec = dense ? cdiv4(size_t(TH) * TW, 16)
+  const size_t nvec = dense ? ceil_div(size_t(TH) * TW, 16)
                       : j.rowmode ? size_t(TH) * j.nvr
-                                  : cdiv4(size_t(TH) * (TW + 1), 16);
-  j.nblk = int(cdiv4(nvec, size_t(vt)));
+                                  : ceil_div(size_t(TH) * (TW + 1), 16);
+  j.nblk = int(ceil_div(nvec, size_t(vt)));
   // Few jobs (small images): split the out-channel blocks too, while each keeps >= 4 of them.
   j.nobg = 1;
   while (size_t(N) * j.nblk * j.nobg < max_items && OBN / (2 * j.nobg) >= 4) j.nobg *= 2;
@@ -43,15 +44,15 @@ void conv3x3_winograd4(const Wino4Args& a) {
   BufferPtr xq = rt.alloc(size_t(a.N) * a.INC * 16 * PQ * sizeof(float));
   launch(rt.kernel("conv_wino4_cpu", "phase_split4", opts), {size_t(a.N) * a.INC, 4}, {1, 1}, a.SH, a.SW, a.spad,
          TH + 1, TW, PQ, a.src, xq->mem());
-  const int OBN = int(cdiv4(size_t(a.OUTC), a.ro));
+  const int OBN = int(ceil_div(size_t(a.OUTC), a.ro));
   const WinoJobs j = wino_jobs(a.N, TH, TW, a.vt, OBN, a.items, true);
-  const size_t TB = size_t(16) * a.vt, MB = cdiv4(size_t(OBN), size_t(j.nobg));
+  const size_t TB = size_t(16) * a.vt, MB = ceil_div(size_t(OBN), size_t(j.nobg));
   // Out-channel blocks per chunk of M: V (36 x INC x TB) and M (36 x OBC x RO x TB) in 3/4 of L2
   const size_t vbytes = size_t(36) * a.INC * TB * sizeof(float), mblock = size_t(36) * a.ro * TB * sizeof(float);
   const size_t budget = rt.l2_bytes() * 3 / 4;
   const size_t OBC = std::min(MB, std::max<size_t>(1, budget > vbytes ? (budget - vbytes) / mblock : 1));
   BufferPtr up = rt.alloc(size_t(36) * OBN * a.INC * a.ro * sizeof(float));
-  launch(rt.kernel("conv_wino4_cpu", "wino4_weights", opts), {cdiv4(size_t(a.INC), 8), size_t(OBN)}, {1, 1}, a.INC,
+  launch(rt.kernel("conv_wino4_cpu", "wino4_weights", opts), {ceil_div(size_t(a.INC), 8), size_t(OBN)}, {1, 1}, a.INC,
          a.OUTC, OBN, a.flip, a.w, up->mem());
   BufferPtr scratch = rt.alloc(j.items * 36 * (size_t(a.INC) + OBC * a.ro) * TB * sizeof(float));
   if (a.tag) a.tag();

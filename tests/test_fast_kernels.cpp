@@ -387,7 +387,8 @@ std::vector<ConvCase> conv_cases() {
       {2, 3, 13, 129, 65, 1, 2},                          // packed weights, pad 1
       {2, 180, 180, 9, 9, 0, 2},                          // weights over the L2 budget
       // Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) by default: >= 64 in channels, W >= 32, even
-      // sizes, >= 4096 output pixels (mode 2 below takes every even-sized case)
+      // sizes, >= 4096 output pixels, F(4x4) instead where sizes are multiples of 4 (mode 2 below
+      // takes every even-sized case on F(2x2), mode 3 every multiple of 4 on F(4x4))
       {1, 64, 31, 2, 32},     // one tile row, out channels not a multiple of the block
       {2, 65, 17, 6, 34},     // tile vectors across tile rows (flattened)
       {2, 64, 17, 32, 64},    // vectors along tile rows (Winograd by default)
