@@ -105,19 +105,19 @@ void phase_split4(int H, int W, int pad, int PH, int Wq, int PQ, __global const 
 }
 
 // (o0 .. o5) = G (g0, g1, g2)
-#define WINO4_G(g0, g1, g2, o)                                   \
-  {                                                              \
-    o[0] = 0.25f * (g0);                                           \
-    o[1] = ((g0) + (g1) + (g2)) * (-1.f / 6);                      \
-    o[2] = ((g0) - (g1) + (g2)) * (-1.f / 6);                      \
+#define WINO4_G(g0, g1, g2, o)                                       \
+  {                                                                  \
+    o[0] = 0.25f * (g0);                                             \
+    o[1] = ((g0) + (g1) + (g2)) * (-1.f / 6);                        \
+    o[2] = ((g0) - (g1) + (g2)) * (-1.f / 6);                        \
     o[3] = (g0) * (1.f / 24) + (g1) * (1.f / 12) + (g2) * (1.f / 6); \
     o[4] = (g0) * (1.f / 24) - (g1) * (1.f / 12) + (g2) * (1.f / 6); \
-    o[5] = (g2);                                                   \
+    o[5] = (g2);                                                     \
   }
 // U[xi][ob][ci][r] = (G g G^T)[xi] for out channel oc = ob*RO + r (0 past OUTC), g the 3x3 kernel:
 //   flip == 0: w is (OUTC, INC, 3, 3), g = w[oc][ci]
 //   flip == 1: w is (INC, OUTC, 3, 3) (backward data), g = w[ci][oc] rotated by 180 degrees.
-// Work-item (8 in channels from 8 * ci8, ob): the transform in float8 lanes (in channels), each
+// Work-item (in channels c0 .. c0 + 7, ob): the transform in float8 lanes (in channels), each
 // xi's 8 x RO results written as one contiguous run.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void wino4_weights(int INC, int OUTC, int OBN, int flip, __global const float* w, __global float* up) {
