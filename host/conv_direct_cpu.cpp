@@ -70,14 +70,15 @@ constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in ch
 // Blocks of 6 out channels x 4 vectors of tiles beat 12 x 2 at batch 18 (alternating runs: c128
 // 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 were in between.
 constexpr int kWinoMinTW = 16;
-// F(4x4, 3x3) (cl/conv_wino4_cpu.cl) where the sizes are multiples of 4, W >= 16, and the batch
-// has 2 images or W >= 64; F(2x2) or the direct kernels otherwise. In-run alternation at 8
-// floats (best of 9, one run), F(4x4) speed / the previous choice's (F(2x2); direct at 16^2),
-// batch 1 / batch 4: fwd c32 256^2 1.09 / 1.02, c64 128^2 1.21 / 1.12, c128 64^2 0.99 / 1.24,
-// c128 32^2 1.18 / 1.00, c256 32^2 0.98 / 1.21, c256 16^2 0.84 / 1.10; bwd data c32 256^2
-// 1.17 / 1.07, c64 128^2 1.10 / 1.27, c128 64^2 1.04 / 1.44, c128 32^2 1.01 / 1.07, c256 32^2
-// 0.96 / 1.18, c256 16^2 0.95 / 1.35.
-constexpr int kWino4MinW = 16, kWino4WideW = 64;
+// F(4x4, 3x3) (cl/conv_wino4_cpu.cl) where the sizes are multiples of 4 and W >= 32; F(2x2) or
+// the direct kernels otherwise. In-run alternation at 8 floats (best of 9, one run), F(4x4) speed
+// / the previous choice's (F(2x2); direct at 16^2), batch 1 / batch 4: fwd c32 256^2 1.09 / 1.02,
+// c64 128^2 1.21 / 1.12, c128 64^2 0.99 / 1.24, c128 32^2 1.18 / 1.00, c256 32^2 0.98 / 1.21,
+// c256 16^2 0.84 / 1.10; bwd data c32 256^2 1.17 / 1.07, c64 128^2 1.10 / 1.27, c128 64^2 1.04 /
+// 1.44, c128 32^2 1.01 / 1.07, c256 32^2 0.96 / 1.18, c256 16^2 0.95 / 1.35. The choice does not
+// depend on the batch size (16^2 batches gained, single 16^2 images lost): one that did broke
+// test_editing_commands' bit-for-bit check that a reconstruction is frame 0 of an interpolation.
+constexpr int kWino4MinW = 32;
 // ... and over Shape::wino_min_pixels output pixels (N x H x W): below it (16 floats) the weight
 // transform and the few jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254,
 // c256 32^2 187 vs 268)
@@ -148,7 +149,7 @@ int wino_conv_kind(int N, int INC, int H, int W, int spad) {
   if (mode == 3) return four ? 4 : 0;
   const Shape& sh = shape();
   if (INC < sh.wino_min_c || long(N) * H * W < sh.wino_min_pixels) return 0;
-  if (four && mode == 1 && W >= kWino4MinW && (N >= 2 || W >= kWino4WideW)) return 4;
+  if (four && mode == 1 && W >= kWino4MinW) return 4;
   return W / 2 >= kWinoMinTW ? 2 : 0;
 }
 bool wino_grad_applies(int N, int C, int O, int H, int W) {
