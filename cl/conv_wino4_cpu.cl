@@ -63,7 +63,7 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void phase_split4(int H, int W, int pad, int PH, int Wq, int PQ, __global const float* src, __global float* dst) {
   const long plane = get_global_id(0), end = get_global_size(0) * H * W;  // floats of src in all
   const int a = get_global_id(1);
-  const int eoff = PH * Wq + 16;
+  const int eoff = EOFF(PH - 1, Wq);
   __global float* d0 = dst + (plane * 16 + 4 * a) * PQ;  // phases (a, b) at d0 + b * PQ
   const int16 lane4 = 4 * (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   for (int i = 0; i < PH; ++i) {
