@@ -27,17 +27,8 @@
 #endif
 #define TB (16 * VT)  // tiles per job
 #include "wino_gemm_cpu.cl"
+#include "wino4_transforms_cpu.cl"
 
-// (o0 .. o5) = B^T (d0 .. d5)
-#define WINO4_BT(d0, d1, d2, d3, d4, d5, o0, o1, o2, o3, o4, o5) \
-  {                                                             \
-    o0 = fma(4.f, d0, fma(-5.f, d2, d4));                        \
-    o1 = fma(-4.f, d1 + d2, d3 + d4);                            \
-    o2 = fma(4.f, d1 - d2, d4 - d3);                             \
-    o3 = fma(2.f, d3 - d1, d4 - d2);                             \
-    o4 = fma(2.f, d1 - d3, d4 - d2);                             \
-    o5 = fma(4.f, d1, fma(-5.f, d3, d5));                        \
-  }
 // (o0 .. o3) = A^T (m0 .. m5)
 #define WINO4_AT(m0, m1, m2, m3, m4, m5, o0, o1, o2, o3) \
   {                                                     \

@@ -34,6 +34,7 @@ struct Shape {
   int oc_fwd_min_n;    // ... in the stride-1 forward from this many images
   int wino_ro, wino_vt;  // Winograd GEMM block: out channels x vectors of 16 tiles
   int wino4_vt;          // ... F(4x4): vectors (its transformed input is 36 x C x 16 vt floats)
+  int wino4g_ro;         // F(4x4) weight gradient: out channels per block (x 16 in channels)
   int wino_min_c;      // Winograd from this many in channels ...
   long wino_min_pixels;  // ... and output pixels (N x H x W; see kWinoMinTW)
   bool rows;           // conv3x3_rows (rows read in place) where rows_in_place allows
@@ -48,8 +49,12 @@ struct Shape {
 // 1.16-1.18; with 4 images the out-channel kernel wins (0.90-0.92 and 0.94-1.09).
 // F(4x4) at 16 floats takes 2 vectors, not 4 (not measured: no AVX-512 machine since it was
 // written): at 4, a 128-channel job's transformed input (1.2 MB) would outgrow a 1 MiB L2.
-constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 2, 64, 4096, true, 3};
-constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 1, 32, 1024, false, 4};
+// The F(4x4) weight gradient's block: 6 out channels x 16 in channels at 8 floats (12 ymm
+// accumulators; 4 x 16, 8 chains for 2 FMA units of latency 4, ran 0.93-1.56x as fast, 3
+// in-run alternations over the bench list, 1.1x typical; 2 and 8 were slower than 4), 12 at 16
+// floats (not measured).
+constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 2, 12, 64, 4096, true, 3};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 1, 6, 32, 1024, false, 4};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
 // Backward weight: pixel chunks whose gy and x rows (all channels) take this many bytes, and at
@@ -93,6 +98,14 @@ constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
 // not in training (8-iteration paper-config runs: 8.19 vs 8.13 s per iteration), and its chunk
 // buffers raised the pool's peak from 3.61 to 4.13 GiB, so 128-channel layers stay direct.
 constexpr int kWinoGradMinC = 256;
+// F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl) from this many in and out channels, in jobs
+// of this many tiles (16, 32, 64 and 128 ran alike), on one work-item per compute unit (4 and 8
+// per unit ran 0.68-1.02x as fast: more partial sums). In-run alternation, its speed / the
+// previous choice's (the direct kernel; F(2x2) at c256 32^2), batch 1 and 4, 2 runs: c32 256^2
+// 1.45-1.71, c64 128^2 1.66-2.33, c128 64^2 1.62-2.17, c128 32^2 1.38-2.99, c256 32^2 1.04-1.40,
+// c256 16^2 0.99-1.28 (batch 1) and 1.55-2.05 (batch 4).
+constexpr int kWino4GradMinC = 32;
+constexpr int kWino4GradTiles = 64;
 constexpr long kWinoGradMinPixels = 1024;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
@@ -156,6 +169,15 @@ bool wino_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
   if (mode == 0 || H % 2 || W % 32) return false;
   return mode == 2 || (std::min(C, O) >= kWinoGradMinC && long(N) * H * W >= kWinoGradMinPixels);
+}
+
+// The F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl) of an N x C -> O, H x W layer: H a
+// multiple of 4, W of 16 (whole quarter vectors of 4 tiles per tile row); by default from
+// kWino4GradMinC channels.
+bool wino4_grad_applies(int N, int C, int O, int H, int W) {
+  const int mode = winograd_mode().load();
+  if (mode == 0 || mode == 2 || mode == 4 || H % 4 || W % 16) return false;
+  return mode == 3 || std::min(C, O) >= kWino4GradMinC;
 }
 
 size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
@@ -406,6 +428,12 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
 // 16-tile vectors along tile rows); false (nothing queued) where the direct kernel is faster.
 bool conv3x3_winograd_weight_grad(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
   const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW;
+  if (wino4_grad_applies(N, C, O, H, W)) {
+    const size_t items = size_t(std::max(1, Runtime::get().info().compute_units));
+    detail::conv3x3_winograd4_weight_grad({N, C, O, H, W, x, d.H, d.W, d.pad, gy, gw, shape().wino4g_ro, kWino4GradTiles,
+                                           items, [&] { tag_conv(N, C, O, H, W, " bwd_w (Winograd 4x4)"); }});
+    return true;
+  }
   if (!wino_grad_applies(N, C, O, H, W)) return false;
   auto& rt = Runtime::get();
   const int TH = H / 2, TW = W / 2;
@@ -483,7 +511,7 @@ bool conv_winograd_applies(const ConvDesc& d, int pass) {
   if (!is_direct_3x3(d)) return false;
   if (pass == 0) return wino_conv_kind(d.N, d.C, d.OH, d.OW, d.pad) != 0;
   if (pass == 1) return wino_conv_kind(d.N, d.O, d.H, d.W, 2 - d.pad) != 0;
-  return wino_grad_applies(d.N, d.C, d.O, d.OH, d.OW);
+  return wino4_grad_applies(d.N, d.C, d.O, d.OH, d.OW) || wino_grad_applies(d.N, d.C, d.O, d.OH, d.OW);
 }
 }  // namespace detail
 

@@ -60,5 +60,32 @@ void conv3x3_winograd4(const Wino4Args& a) {
          OBN, j.nobg, int(OBC), xq->mem(), up->mem(), scratch->mem(), a.out);
 }
 
+void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
+  auto& rt = Runtime::get();
+  const int TH = a.H / 4, TW = a.W / 4, PH = a.H + 2, PW = a.W + 2;
+  const int CP = int(round_up(size_t(a.C), 16));
+  const std::string opts = "-DRO=" + std::to_string(a.ro);
+  cl_kernel kcl = rt.kernel("conv_wino4_grad_cpu", "to_channels_last", opts);
+  BufferPtr xT = rt.alloc(size_t(a.N) * PH * PW * CP * sizeof(float));
+  launch(kcl, {size_t(PH), size_t(a.N), size_t(CP / 16)}, {1, 1, 1}, a.C, a.SH, a.SW, a.pad, PH, PW, CP, a.x,
+         xT->mem());
+  const long T = long(a.N) * TH * TW;
+  const int njobs = int(ceil_div(size_t(T), size_t(a.tb)));
+  // Tile ranges over the items; where there are fewer jobs than items, groups of out channels too
+  // (each transforms the job's input again), of at least 16 channels.
+  const int NR = int(std::min(a.items, size_t(njobs)));
+  int NG = 1;
+  while (size_t(NR) * NG * 2 <= a.items && a.O >= 32 * NG) NG *= 2;
+  const int OG = int(ceil_div(size_t(a.O), size_t(NG))), OGP = int(round_up(size_t(OG), size_t(a.ro)));
+  const size_t items = size_t(NR) * NG;
+  BufferPtr scratch = rt.alloc(items * 36 * size_t(a.tb) * (CP + OGP) * sizeof(float));
+  BufferPtr mpart = rt.alloc(items * 36 * size_t(OGP) * CP * sizeof(float));
+  if (a.tag) a.tag();
+  launch(rt.kernel("conv_wino4_grad_cpu", "wino4_grad", opts), {items}, {1}, a.O, CP, OG, OGP, NR, TH, TW, T, a.tb,
+         njobs, xT->mem(), a.gy, scratch->mem(), mpart->mem());
+  launch(rt.kernel("conv_wino4_grad_cpu", "wino4_grad_out", opts), {size_t(CP / 16), size_t(a.O)}, {1, 1}, a.O, a.C,
+         CP, OG, OGP, NR, mpart->mem(), a.gw);
+}
+
 }  // namespace detail
 }  // namespace semm

@@ -403,6 +403,12 @@ std::vector<ConvCase> conv_cases() {
       // such case): one tile row, out channels not a multiple of the block; flattened tile
       // vectors; rows with a partial last vector; out-channel blocks split over work-items
       {1, 64, 31, 4, 64},     {2, 65, 17, 8, 36},  {2, 64, 24, 8, 96},  {1, 64, 100, 4, 64},
+      // ... and the F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl; H a multiple of 4, W of 16,
+      // by default from 32 channels): quarter vectors across images and a partial last vector,
+      // out channels split in groups (few jobs) with a group not a multiple of the block, in
+      // channels not a multiple of 16, several jobs per work-item, pad 0
+      {3, 17, 33, 4, 16},     {2, 31, 9, 20, 48},  {1, 33, 70, 4, 32},  {2, 40, 36, 32, 32},
+      {1, 3, 65, 10, 34, 0},
       // stride 1 on whole-vector rows (W a multiple of 32), read in place (conv3x3_rows): first and
       // last segment of a row, interior ones, one row, packed weights (few in channels, >= 4096
       // pixels), pad 0
