@@ -155,82 +155,87 @@ void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __gl
 //   gyb: gy zero-bordered by 1 (host bordered(): rows of SW = OW + 2, plane stride XS; the
 //        border stands for oy or ox = -1 and OH or OW), read up to RP/2 columns past the tile;
 //   wp:  pack_w_oc with flip 1 (in channels o, out channels c): slot 8 - t holds tap t;
-//   gx:  (N, C, IH, IW), tiles of RP pixels along rows (the last one of a row masked).
+//   gx:  (N, C, IH, IW), tiles of RP pixels along rows (the last one of a row masked), TPW
+//        consecutive tiles of a row per work-item.
 #define WTAP(ky, kx) (wq + (8 - ((ky)*3 + (kx))) * OBW)
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void conv3x3t_s2_oc(int C, int O, int IH, int IW, int XS, __global const float* gyb, __global const float* wp,
-                    __global float* gx) {
-  const int tpr = (IW + RP - 1) / RP;
-  const int tile = get_global_id(0), cb = get_global_id(1), n = get_global_id(2);
-  const int iy = tile / tpr, ix0 = (tile - iy * tpr) * RP;
-  __global const float* base = gyb + (long)n * O * XS + ix0 / 2 + 1;  // column of ox = ix0 / 2
-  __global const float* wq = wp + (long)cb * O * 9 * OBW;
-  float16 acc[RP][VN];
+void conv3x3t_s2_oc(int C, int O, int IH, int IW, int XS, int TPW, __global const float* gyb,
+                    __global const float* wp, __global float* gx) {
+  const int tpr = (IW + RP - 1) / RP, ngr = (tpr + TPW - 1) / TPW;
+  const int gid = get_global_id(0), cb = get_global_id(1), n = get_global_id(2);
+  const int iy = gid / ngr, tb = (gid - iy * ngr) * TPW, te = min(tpr, tb + TPW);
+  for (int tile = tb; tile < te; ++tile) {
+    const int ix0 = tile * RP;
+    __global const float* base = gyb + (long)n * O * XS + ix0 / 2 + 1;  // column of ox = ix0 / 2
+    __global const float* wq = wp + (long)cb * O * 9 * OBW;
+    float16 acc[RP][VN];
 #pragma unroll
-  for (int r = 0; r < RP; ++r)
+    for (int r = 0; r < RP; ++r)
 #pragma unroll
-    for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
-  if (iy & 1) {
-    __global const float* rc = base + ((iy - 1) / 2 + 1) * SW;
-    for (int o = 0; o < O; ++o) {
-      float16 w0[VN], w1[VN], w2[VN];
+      for (int v = 0; v < VN; ++v) acc[r][v] = (float16)(0.f);
+    if (iy & 1) {
+      __global const float* rc = base + ((iy - 1) / 2 + 1) * SW;
+      for (int o = 0; o < O; ++o) {
+        float16 w0[VN], w1[VN], w2[VN];
 #pragma unroll
-      for (int v = 0; v < VN; ++v) w0[v] = vload16(v, WTAP(1, 0)), w1[v] = vload16(v, WTAP(1, 1)), w2[v] = vload16(v, WTAP(1, 2));
+        for (int v = 0; v < VN; ++v)
+          w0[v] = vload16(v, WTAP(1, 0)), w1[v] = vload16(v, WTAP(1, 1)), w2[v] = vload16(v, WTAP(1, 2));
 #pragma unroll
-      for (int m = 0; m < RP / 2; ++m) {
-        const float16 g0 = (float16)(rc[m]), gm = (float16)(rc[m - 1]);
+        for (int m = 0; m < RP / 2; ++m) {
+          const float16 g0 = (float16)(rc[m]), gm = (float16)(rc[m - 1]);
+#pragma unroll
+          for (int v = 0; v < VN; ++v) {
+            acc[2 * m][v] = fma(w0[v], g0, fma(w2[v], gm, acc[2 * m][v]));
+            acc[2 * m + 1][v] = fma(w1[v], g0, acc[2 * m + 1][v]);
+          }
+        }
+        rc += XS;
+        wq += 9 * OBW;
+      }
+    } else {
+      __global const float* ra = base + (iy / 2 + 1) * SW;  // ky = 0
+      __global const float* rb = base + (iy / 2) * SW;      // ky = 2
+      for (int o = 0; o < O; ++o) {
+        float16 a0[VN], a1[VN], a2[VN], b0[VN], b1[VN], b2[VN];
 #pragma unroll
         for (int v = 0; v < VN; ++v) {
-          acc[2 * m][v] = fma(w0[v], g0, fma(w2[v], gm, acc[2 * m][v]));
-          acc[2 * m + 1][v] = fma(w1[v], g0, acc[2 * m + 1][v]);
+          a0[v] = vload16(v, WTAP(0, 0)), a1[v] = vload16(v, WTAP(0, 1)), a2[v] = vload16(v, WTAP(0, 2));
+          b0[v] = vload16(v, WTAP(2, 0)), b1[v] = vload16(v, WTAP(2, 1)), b2[v] = vload16(v, WTAP(2, 2));
         }
-      }
-      rc += XS;
-      wq += 9 * OBW;
-    }
-  } else {
-    __global const float* ra = base + (iy / 2 + 1) * SW;  // ky = 0
-    __global const float* rb = base + (iy / 2) * SW;      // ky = 2
-    for (int o = 0; o < O; ++o) {
-      float16 a0[VN], a1[VN], a2[VN], b0[VN], b1[VN], b2[VN];
 #pragma unroll
-      for (int v = 0; v < VN; ++v) {
-        a0[v] = vload16(v, WTAP(0, 0)), a1[v] = vload16(v, WTAP(0, 1)), a2[v] = vload16(v, WTAP(0, 2));
-        b0[v] = vload16(v, WTAP(2, 0)), b1[v] = vload16(v, WTAP(2, 1)), b2[v] = vload16(v, WTAP(2, 2));
-      }
+        for (int m = 0; m < RP / 2; ++m) {
+          const float16 ga = (float16)(ra[m]), gam = (float16)(ra[m - 1]);
+          const float16 gb = (float16)(rb[m]), gbm = (float16)(rb[m - 1]);
 #pragma unroll
-      for (int m = 0; m < RP / 2; ++m) {
-        const float16 ga = (float16)(ra[m]), gam = (float16)(ra[m - 1]);
-        const float16 gb = (float16)(rb[m]), gbm = (float16)(rb[m - 1]);
-#pragma unroll
-        for (int v = 0; v < VN; ++v) {
-          acc[2 * m][v] = fma(a0[v], ga, fma(a2[v], gam, fma(b0[v], gb, fma(b2[v], gbm, acc[2 * m][v]))));
-          acc[2 * m + 1][v] = fma(a1[v], ga, fma(b1[v], gb, acc[2 * m + 1][v]));
+          for (int v = 0; v < VN; ++v) {
+            acc[2 * m][v] = fma(a0[v], ga, fma(a2[v], gam, fma(b0[v], gb, fma(b2[v], gbm, acc[2 * m][v]))));
+            acc[2 * m + 1][v] = fma(a1[v], ga, fma(b1[v], gb, acc[2 * m + 1][v]));
+          }
         }
+        ra += XS;
+        rb += XS;
+        wq += 9 * OBW;
       }
-      ra += XS;
-      rb += XS;
-      wq += 9 * OBW;
     }
-  }
-  // one run of up to RP pixels per out channel (as in conv3x3_oc; one macro for both stores
-  // compiled this kernel slower: c64 -> 128 129^2 159-189 vs 199-212 GFLOP/s)
-  __global float* gn = gx + ((long)n * C * IH + iy) * IW + ix0;
-  const int rn = min(RP, IW - ix0);
+    // one run of up to RP pixels per out channel (as in conv3x3_oc; one macro for both stores
+    // compiled this kernel slower: c64 -> 128 129^2 159-189 vs 199-212 GFLOP/s)
+    __global float* gn = gx + ((long)n * C * IH + iy) * IW + ix0;
+    const int rn = min(RP, IW - ix0);
 #pragma unroll
-  for (int v = 0; v < VN; ++v) {
-    float t[RP][16];
+    for (int v = 0; v < VN; ++v) {
+      float t[RP][16];
 #pragma unroll
-    for (int r = 0; r < RP; ++r) vstore16(acc[r][v], 0, t[r]);
-    for (int j = 0; j < 16; ++j) {
-      const int c = cb * OBW + 16 * v + j;
-      if (c >= C) break;
-      __global float* go = gn + (long)c * IH * IW;
-      if (rn == RP) {
+      for (int r = 0; r < RP; ++r) vstore16(acc[r][v], 0, t[r]);
+      for (int j = 0; j < 16; ++j) {
+        const int c = cb * OBW + 16 * v + j;
+        if (c >= C) break;
+        __global float* go = gn + (long)c * IH * IW;
+        if (rn == RP) {
 #pragma unroll
-        for (int r = 0; r < RP; ++r) go[r] = t[r][j];
-      } else {
-        for (int r = 0; r < rn; ++r) go[r] = t[r][j];
+          for (int r = 0; r < RP; ++r) go[r] = t[r][j];
+        } else {
+          for (int r = 0; r < rn; ++r) go[r] = t[r][j];
+        }
       }
     }
   }

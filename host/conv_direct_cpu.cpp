@@ -314,6 +314,10 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
 // 148-151 -> 172-175, c64 -> 128 129^2 182-184 -> 208-212; from 128 channels slower (c128 -> 256
 // 65^2 224-228 -> 202-210, c512 17^2 167-171 -> 130-137). 16 x 16 tiles were slower.
 constexpr int kOcS2tMaxC = 64;
+// ... in work-items of this many tiles along a row: against one tile per work-item (in-run
+// alternation, 3 runs, batch 4), c32 -> 64 257^2 1.04-1.08x, c64 -> 128 129^2 1.02-1.07x as fast
+// (64 tiles: 1.08-1.13 and 0.98-1.05)
+constexpr int kOcS2tTilesPerItem = 16;
 bool oc_s2t_applies(const ConvDesc& d) {
   const int mode = oc_mode().load();
   return mode != 0 && d.pad == 0 && (mode == 2 || d.C <= kOcS2tMaxC);
@@ -328,9 +332,11 @@ void conv3x3t_s2_oc(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * sh.oc_vn * sizeof(float));
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {size_t(CB), size_t(d.O)}, {1, 1}, d.O, d.C, 1, w, wpk->mem());
   tag_conv(d.N, d.O, d.C, d.H, d.W, " bwd_data s2");
+  const int tpr = int(cdiv(size_t(d.W), sh.oc_rp));
+  const int tpw = std::min(tpr, kOcS2tTilesPerItem);
   launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts),
-         {size_t(d.H) * cdiv(size_t(d.W), sh.oc_rp), size_t(CB), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H, d.W,
-         padded_plane(d.OH, d.OW), gyb->mem(), wpk->mem(), gx);
+         {size_t(d.H) * cdiv(size_t(tpr), size_t(tpw)), size_t(CB), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H, d.W,
+         padded_plane(d.OH, d.OW), tpw, gyb->mem(), wpk->mem(), gx);
 }
 
 // out[N][OUTC][H][W] = sum over the 3x3 window of xp (from bordered(), for an H x W output);
