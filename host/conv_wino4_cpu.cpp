@@ -13,6 +13,9 @@ namespace detail {
 
 namespace {
 size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
+// The F(4x4) weight gradient's partial sums in all (e.g. 16 work-items at 512 channels would take
+// 604 MB; at this cap 4 tile ranges x 4 out-channel groups).
+constexpr size_t kMaxPartialBytes = size_t(160) << 20;
 }  // namespace
 
 WinoJobs wino_jobs(int N, int TH, int TW, int vt, int OBN, size_t max_items, bool dense) {
@@ -71,9 +74,12 @@ void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
          xT->mem());
   const long T = long(a.N) * TH * TW;
   const int njobs = int(ceil_div(size_t(T), size_t(a.tb)));
-  // Tile ranges over the items; where there are fewer jobs than items, groups of out channels too
-  // (each transforms the job's input again), of at least 16 channels.
-  const int NR = int(std::min(a.items, size_t(njobs)));
+  // Tile ranges over the items, each with its own partial M (36 x O x C floats), at most
+  // kMaxPartialBytes of them in all; where there are fewer ranges than items, groups of out
+  // channels too (each transforms the job's input again), of at least 16 channels.
+  const size_t range_bytes = size_t(36) * round_up(size_t(a.O), size_t(a.ro)) * CP * sizeof(float);
+  const size_t max_ranges = std::max<size_t>(1, kMaxPartialBytes / range_bytes);
+  const int NR = int(std::min({a.items, size_t(njobs), max_ranges}));
   int NG = 1;
   while (size_t(NR) * NG * 2 <= a.items && a.O >= 32 * NG) NG *= 2;
   const int OG = int(ceil_div(size_t(a.O), size_t(NG))), OGP = int(round_up(size_t(OG), size_t(a.ro)));
