@@ -1,8 +1,10 @@
 // Winograd F(4x4, 3x3) for the stride-1 3x3 forward and input gradient (cl/conv_wino4_cpu.cl):
 // the 16-phase split of the zero-bordered input, the 6x6 weight transform, and one launch of
-// persistent work-items over (image, 16-tile vectors, out-channel group) jobs; and the job split
-// shared with F(2x2) (wino_jobs). The choice of
-// F(4x4) over F(2x2) or the direct kernels is made in host/conv_direct_cpu.cpp.
+// persistent work-items over (image, 16-tile vectors, out-channel group) jobs; the weight
+// gradient (cl/conv_wino4_grad_cpu.cl: the channels-last copy of the input, one work-item per
+// compute unit over ranges of tile jobs, the sum of their partials); and the job split shared
+// with F(2x2) (wino_jobs). The choice of F(4x4) over F(2x2) or the direct kernels is made in
+// host/conv_direct_cpu.cpp.
 #include <algorithm>
 #include <string>
 
