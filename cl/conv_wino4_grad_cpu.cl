@@ -105,115 +105,120 @@ void to_channels_last(int C, int SH, int SW, int off, int PH, int PW, int CP, __
 // pixels of CP channels) and GY[xi][o][tl] (16 tiles in the lanes of one out channel, straight
 // from gy (N, O, 4TH, 4TW): 4 tiles of a tile row per quarter vector, TW a multiple of 4); then per
 // xi, per block of RO out channels and 16 in channels, M_xi += GY_xi V_xi over the job's tiles.
-// Work-item (og, tr) = og * NR + tr: the out channels og * OG .. + OG - 1 (more than one group
-// only where there are few jobs) of the jobs [tr J / NR, (tr + 1) J / NR); its partial M (36 x
-// OGP x CP; OGP = OG rounded up to RO, the rows past OG zero) at mpart + item * 36 * OGP * CP.
+// The jobs fall in NR ranges [r J / NR, (r + 1) J / NR), each summed into its own partial M (36
+// x OGP x CP; OGP = OG rounded up to RO, the rows past OG zero) at mpart + (og NR + r) 36 OGP CP,
+// so the sums do not depend on how many work-items there are. Work-item (og, ti) = og * NI + ti:
+// the out channels og * OG .. + OG - 1 (more than one group only where there are few ranges) of
+// the ranges [ti NR / NI, (ti + 1) NR / NI).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void wino4_grad(int O, int CP, int OG, int OGP, int NR, int TH, int TW, long T, int TB, int njobs,
+void wino4_grad(int O, int CP, int OG, int OGP, int NR, int NI, int TH, int TW, long T, int TB, int njobs,
                 __global const float* xT, __global const float* gy, __global float* scratch, __global float* mpart) {
-  const int item = get_global_id(0), og = item / NR, tr = item - og * NR;
-  const int j0 = (int)((long)njobs * tr / NR), j1 = (int)((long)njobs * (tr + 1) / NR);
+  const int item = get_global_id(0), og = item / NI, ti = item - og * NI;
+  const int r0 = (int)((long)NR * ti / NI), r1 = (int)((long)NR * (ti + 1) / NI);
   const int PW = 4 * TW + 2, W = 4 * TW, tpi = TH * TW;
   const long HW = (long)16 * tpi;
   const int o0 = og * OG, on = min(OG, O - o0);  // this group's out channels
   const long xis = (long)TB * CP, gis = (long)OGP * TB;  // xi strides of V and GY
   __global float* vs = scratch + (long)item * 36 * (xis + gis);
   __global float* gs = vs + 36 * xis;
-  __global float* m = mpart + (long)item * 36 * OGP * CP;
   for (int xi = 0; xi < 36; ++xi)  // rows of GY past the group's out channels: zero
     for (int o = on; o < OGP; ++o)
       for (int tl = 0; tl < TB; tl += 16) vstore16((float16)0.f, 0, gs + xi * gis + (long)o * TB + tl);
-  for (int job = j0; job < j1; ++job) {
-    const long t0 = (long)job * TB;
-    const int nt = (int)min((long)TB, T - t0);
-    // 1. V = B^T d B, 16 in channels at a time: per column j of the patch B^T d[:, j], then rows
-    for (int tl = 0; tl < nt; ++tl) {
-      const long t = t0 + tl;
-      const int n = (int)(t / tpi), r = (int)(t - (long)n * tpi);
-      const int ty = r / TW, tx = r - ty * TW;
-      __global const float* px = xT + (((long)n * (4 * TH + 2) + 4 * ty) * PW + 4 * tx) * CP;
-      for (int cb = 0; cb < CP; cb += 16) {
-        float16 s[6][6];
-#pragma unroll
-        for (int j = 0; j < 6; ++j) {
-          float16 d[6];
-#pragma unroll
-          for (int i = 0; i < 6; ++i) d[i] = vload16(0, px + ((long)i * PW + j) * CP + cb);
-          WINO4_BT(d[0], d[1], d[2], d[3], d[4], d[5], s[0][j], s[1][j], s[2][j], s[3][j], s[4][j], s[5][j])
-        }
-        __global float* vo = vs + (long)tl * CP + cb;
-#pragma unroll
-        for (int i = 0; i < 6; ++i) {
-          float16 o[6];
-          WINO4_BT(s[i][0], s[i][1], s[i][2], s[i][3], s[i][4], s[i][5], o[0], o[1], o[2], o[3], o[4], o[5])
-#pragma unroll
-          for (int j = 0; j < 6; ++j) vstore16(o[j], 0, vo + (i * 6 + j) * xis);
-        }
-      }
-    }
-    // 2. GY = A g A^T, 16 tiles at a time (quarters past T: zero)
-    for (int tl = 0; tl < nt; tl += 16) {
-      long qoff[4];
-      bool qin[4];
-#pragma unroll
-      for (int q = 0; q < 4; ++q) {
-        const long t = t0 + tl + 4 * q;
-        qin[q] = t < T;
-        const int n = qin[q] ? (int)(t / tpi) : 0, r = (int)(t - (long)n * tpi) * qin[q];
+  for (int rg = r0; rg < r1; ++rg) {
+    const int j0 = (int)((long)njobs * rg / NR), j1 = (int)((long)njobs * (rg + 1) / NR);
+    __global float* m = mpart + ((long)og * NR + rg) * 36 * OGP * CP;
+    for (int job = j0; job < j1; ++job) {
+      const long t0 = (long)job * TB;
+      const int nt = (int)min((long)TB, T - t0);
+      // 1. V = B^T d B, 16 in channels at a time: per column j of the patch B^T d[:, j], then rows
+      for (int tl = 0; tl < nt; ++tl) {
+        const long t = t0 + tl;
+        const int n = (int)(t / tpi), r = (int)(t - (long)n * tpi);
         const int ty = r / TW, tx = r - ty * TW;
-        qoff[q] = (long)n * O * HW + (4 * ty) * W + 4 * tx;
-      }
-      for (int ol = 0; ol < on; ++ol) {
-        __global const float* go = gy + (long)(o0 + ol) * HW;
-        float16 g[4][4];  // [row][column] of the 16 tiles' 4 x 4 gradients
-#pragma unroll
-        for (int i = 0; i < 4; ++i) {
-          float16 u[4];
-#pragma unroll
-          for (int q = 0; q < 4; ++q) u[q] = qin[q] ? vload16(0, go + qoff[q] + i * W) : (float16)0.f;
-          const float16 e01 = (float16)(u[0].even, u[1].even), e23 = (float16)(u[2].even, u[3].even);
-          const float16 o01 = (float16)(u[0].odd, u[1].odd), o23 = (float16)(u[2].odd, u[3].odd);
-          g[i][0] = (float16)(e01.even, e23.even);
-          g[i][1] = (float16)(o01.even, o23.even);
-          g[i][2] = (float16)(e01.odd, e23.odd);
-          g[i][3] = (float16)(o01.odd, o23.odd);
-        }
-        float16 s[6][4];
-#pragma unroll
-        for (int j = 0; j < 4; ++j)
-          WINO4G_A(g[0][j], g[1][j], g[2][j], g[3][j], s[0][j], s[1][j], s[2][j], s[3][j], s[4][j], s[5][j])
-        __global float* gsp = gs + (long)ol * TB + tl;
-#pragma unroll
-        for (int i = 0; i < 6; ++i) {
-          float16 o[6];
-          WINO4G_A(s[i][0], s[i][1], s[i][2], s[i][3], o[0], o[1], o[2], o[3], o[4], o[5])
-#pragma unroll
-          for (int j = 0; j < 6; ++j) vstore16(o[j], 0, gsp + (i * 6 + j) * gis);
-        }
-      }
-    }
-    // 3. M_xi[o][c] += sum over tl of GY_xi[o][tl] V_xi[tl][c]
-    for (int xi = 0; xi < 36; ++xi) {
-      __global const float* vx = vs + xi * xis;
-      __global const float* gx = gs + xi * gis;
-      __global float* mx = m + (long)xi * OGP * CP;
-      for (int ob = 0; ob < OGP; ob += RO)
+        __global const float* px = xT + (((long)n * (4 * TH + 2) + 4 * ty) * PW + 4 * tx) * CP;
         for (int cb = 0; cb < CP; cb += 16) {
-          float16 acc[RO];
+          float16 s[6][6];
 #pragma unroll
-          for (int r = 0; r < RO; ++r) acc[r] = job == j0 ? (float16)0.f : vload16(0, mx + (long)(ob + r) * CP + cb);
-          __global const float* vp = vx + cb;
-          __global const float* gp = gx + (long)ob * TB;
-          for (int tl = 0; tl < nt; ++tl) {
-            const float16 v = vload16(0, vp);
+          for (int j = 0; j < 6; ++j) {
+            float16 d[6];
 #pragma unroll
-            for (int r = 0; r < RO; ++r) acc[r] = fma((float16)(gp[r * TB]), v, acc[r]);
-            vp += CP;
-            ++gp;
+            for (int i = 0; i < 6; ++i) d[i] = vload16(0, px + ((long)i * PW + j) * CP + cb);
+            WINO4_BT(d[0], d[1], d[2], d[3], d[4], d[5], s[0][j], s[1][j], s[2][j], s[3][j], s[4][j], s[5][j])
           }
+          __global float* vo = vs + (long)tl * CP + cb;
 #pragma unroll
-          for (int r = 0; r < RO; ++r) vstore16(acc[r], 0, mx + (long)(ob + r) * CP + cb);
+          for (int i = 0; i < 6; ++i) {
+            float16 o[6];
+            WINO4_BT(s[i][0], s[i][1], s[i][2], s[i][3], s[i][4], s[i][5], o[0], o[1], o[2], o[3], o[4], o[5])
+#pragma unroll
+            for (int j = 0; j < 6; ++j) vstore16(o[j], 0, vo + (i * 6 + j) * xis);
+          }
         }
+      }
+      // 2. GY = A g A^T, 16 tiles at a time (quarters past T: zero)
+      for (int tl = 0; tl < nt; tl += 16) {
+        long qoff[4];
+        bool qin[4];
+#pragma unroll
+        for (int q = 0; q < 4; ++q) {
+          const long t = t0 + tl + 4 * q;
+          qin[q] = t < T;
+          const int n = qin[q] ? (int)(t / tpi) : 0, r = (int)(t - (long)n * tpi) * qin[q];
+          const int ty = r / TW, tx = r - ty * TW;
+          qoff[q] = (long)n * O * HW + (4 * ty) * W + 4 * tx;
+        }
+        for (int ol = 0; ol < on; ++ol) {
+          __global const float* go = gy + (long)(o0 + ol) * HW;
+          float16 g[4][4];  // [row][column] of the 16 tiles' 4 x 4 gradients
+#pragma unroll
+          for (int i = 0; i < 4; ++i) {
+            float16 u[4];
+#pragma unroll
+            for (int q = 0; q < 4; ++q) u[q] = qin[q] ? vload16(0, go + qoff[q] + i * W) : (float16)0.f;
+            const float16 e01 = (float16)(u[0].even, u[1].even), e23 = (float16)(u[2].even, u[3].even);
+            const float16 o01 = (float16)(u[0].odd, u[1].odd), o23 = (float16)(u[2].odd, u[3].odd);
+            g[i][0] = (float16)(e01.even, e23.even);
+            g[i][1] = (float16)(o01.even, o23.even);
+            g[i][2] = (float16)(e01.odd, e23.odd);
+            g[i][3] = (float16)(o01.odd, o23.odd);
+          }
+          float16 s[6][4];
+#pragma unroll
+          for (int j = 0; j < 4; ++j)
+            WINO4G_A(g[0][j], g[1][j], g[2][j], g[3][j], s[0][j], s[1][j], s[2][j], s[3][j], s[4][j], s[5][j])
+          __global float* gsp = gs + (long)ol * TB + tl;
+#pragma unroll
+          for (int i = 0; i < 6; ++i) {
+            float16 o[6];
+            WINO4G_A(s[i][0], s[i][1], s[i][2], s[i][3], o[0], o[1], o[2], o[3], o[4], o[5])
+#pragma unroll
+            for (int j = 0; j < 6; ++j) vstore16(o[j], 0, gsp + (i * 6 + j) * gis);
+          }
+        }
+      }
+      // 3. M_xi[o][c] += sum over tl of GY_xi[o][tl] V_xi[tl][c]
+      for (int xi = 0; xi < 36; ++xi) {
+        __global const float* vx = vs + xi * xis;
+        __global const float* gx = gs + xi * gis;
+        __global float* mx = m + (long)xi * OGP * CP;
+        for (int ob = 0; ob < OGP; ob += RO)
+          for (int cb = 0; cb < CP; cb += 16) {
+            float16 acc[RO];
+#pragma unroll
+            for (int r = 0; r < RO; ++r) acc[r] = job == j0 ? (float16)0.f : vload16(0, mx + (long)(ob + r) * CP + cb);
+            __global const float* vp = vx + cb;
+            __global const float* gp = gx + (long)ob * TB;
+            for (int tl = 0; tl < nt; ++tl) {
+              const float16 v = vload16(0, vp);
+#pragma unroll
+              for (int r = 0; r < RO; ++r) acc[r] = fma((float16)(gp[r * TB]), v, acc[r]);
+              vp += CP;
+              ++gp;
+            }
+#pragma unroll
+            for (int r = 0; r < RO; ++r) vstore16(acc[r], 0, mx + (long)(ob + r) * CP + cb);
+          }
+      }
     }
   }
 }

@@ -15,8 +15,11 @@ namespace detail {
 
 namespace {
 size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
-// The F(4x4) weight gradient's partial sums in all (e.g. 16 work-items at 512 channels would take
-// 604 MB; at this cap 4 tile ranges x 4 out-channel groups).
+// The F(4x4) weight gradient's ranges of jobs with partial sums of their own (8 against one
+// per compute unit on a 2-unit machine, in-run alternation over the bench list, 2 runs:
+// 0.59-1.47x as fast, median 0.97; 16: 0.78-1.10), and the partial sums' bytes in all (8 ranges
+// at 512 channels would take 302 MB; this cap keeps 4).
+constexpr size_t kTileRanges = 8;
 constexpr size_t kMaxPartialBytes = size_t(160) << 20;
 }  // namespace
 
@@ -76,21 +79,24 @@ void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
          xT->mem());
   const long T = long(a.N) * TH * TW;
   const int njobs = int(ceil_div(size_t(T), size_t(a.tb)));
-  // Tile ranges over the items, each with its own partial M (36 x O x C floats), at most
-  // kMaxPartialBytes of them in all; where there are fewer ranges than items, groups of out
-  // channels too (each transforms the job's input again), of at least 16 channels.
+  // Ranges of jobs, each with its own partial M (36 x O x C floats): their number follows the
+  // sizes only (kTileRanges, at most kMaxPartialBytes of partials in all), so the sums are the
+  // same bit for bit whatever the number of compute units (test_mpi compares runs with 1 and 2).
+  // The ranges go to at most `items` work-items; where there are fewer ranges than items, groups
+  // of out channels too (each transforms the job's input again), of at least 16 channels.
   const size_t range_bytes = size_t(36) * round_up(size_t(a.O), size_t(a.ro)) * CP * sizeof(float);
   const size_t max_ranges = std::max<size_t>(1, kMaxPartialBytes / range_bytes);
-  const int NR = int(std::min({a.items, size_t(njobs), max_ranges}));
+  const int NR = int(std::min({kTileRanges, size_t(njobs), max_ranges}));
+  const int NI = int(std::min(a.items, size_t(NR)));
   int NG = 1;
-  while (size_t(NR) * NG * 2 <= a.items && a.O >= 32 * NG) NG *= 2;
+  while (size_t(NI) * NG * 2 <= a.items && a.O >= 32 * NG) NG *= 2;
   const int OG = int(ceil_div(size_t(a.O), size_t(NG))), OGP = int(round_up(size_t(OG), size_t(a.ro)));
-  const size_t items = size_t(NR) * NG;
+  const size_t items = size_t(NI) * NG;
   BufferPtr scratch = rt.alloc(items * 36 * size_t(a.tb) * (CP + OGP) * sizeof(float));
-  BufferPtr mpart = rt.alloc(items * 36 * size_t(OGP) * CP * sizeof(float));
+  BufferPtr mpart = rt.alloc(size_t(NG) * NR * 36 * size_t(OGP) * CP * sizeof(float));
   if (a.tag) a.tag();
-  launch(rt.kernel("conv_wino4_grad_cpu", "wino4_grad", opts), {items}, {1}, a.O, CP, OG, OGP, NR, TH, TW, T, a.tb,
-         njobs, xT->mem(), a.gy, scratch->mem(), mpart->mem());
+  launch(rt.kernel("conv_wino4_grad_cpu", "wino4_grad", opts), {items}, {1}, a.O, CP, OG, OGP, NR, NI, TH, TW, T,
+         a.tb, njobs, xT->mem(), a.gy, scratch->mem(), mpart->mem());
   launch(rt.kernel("conv_wino4_grad_cpu", "wino4_grad_out", opts), {size_t(CP / 16), size_t(a.O)}, {1, 1}, a.O, a.C,
          CP, OG, OGP, NR, mpart->mem(), a.gw);
 }

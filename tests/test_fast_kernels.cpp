@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <string>
@@ -456,6 +457,27 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
     detail::set_conv_winograd(was);
     detail::set_conv_rows(was_rows);
     detail::set_conv_oc(was_oc);
+  }
+}
+
+TEST_CASE("the F(4x4) weight gradient is the same bit for bit whatever the number of work-items") {
+  // (test_mpi compares runs on 1 and 2 compute units; the partial sums follow the sizes only)
+  std::mt19937 g(91);
+  const int N = 3, C = 33, O = 40, H = 16, W = 32;
+  const size_t nx = size_t(N) * C * H * W, ny = size_t(N) * O * H * W, nw = size_t(O) * C * 9;
+  BufferPtr x = upload(randv(nx, g)), gy = upload(randv(ny, g));
+  for (int simd : {16, 8}) {
+    SimdScope scope(simd);
+    std::vector<float> first;
+    for (size_t items : {1, 2, 3, 5, 16}) {
+      BufferPtr gw = upload(std::vector<float>(nw, NAN));
+      // 16-tile jobs: 6 of them, so 6 ranges over 1 .. 5 items and out-channel groups at 16
+      detail::conv3x3_winograd4_weight_grad({N, C, O, H, W, x->mem(), H, W, 1, gy->mem(), gw->mem(), 6, 16, items, {}});
+      const std::vector<float> got = download(gw, nw);
+      if (first.empty()) first = got;
+      INFO("simd " << simd << " items " << items);
+      CHECK(std::memcmp(got.data(), first.data(), nw * sizeof(float)) == 0);
+    }
   }
 }
 
