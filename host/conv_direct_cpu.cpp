@@ -101,7 +101,8 @@ constexpr int kWinoGradMinC = 256;
 // F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl) from this many in and out channels, in jobs
 // of this many tiles (16, 32, 64 and 128 ran alike, measured on a first version with the output
 // gradient copied channels-last too), on one work-item per compute unit (4 and 8 per unit ran
-// 0.68-1.02x as fast: more partial sums). In-run alternation, its speed / the
+// 0.68-1.02x as fast; the ranges of jobs with partial sums of their own are set in
+// host/conv_wino4_cpu.cpp). In-run alternation, its speed / the
 // previous choice's (the direct kernel; F(2x2) at c256 32^2), batch 1 and 4, 2 runs: c32 256^2
 // 1.45-1.71, c64 128^2 1.66-2.33, c128 64^2 1.62-2.17, c128 32^2 1.38-2.99, c256 32^2 1.04-1.40,
 // c256 16^2 0.99-1.28 (batch 1) and 1.55-2.05 (batch 4).
