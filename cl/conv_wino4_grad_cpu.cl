@@ -8,10 +8,10 @@
 // the lanes of one tile, writing the job's V[xi][t][c] with the channels contiguous; the output
 // gradient's transform works on 16 tiles in the lanes of one out channel, straight from gy, and
 // writes GY[xi][o][t]. M_xi (O x C) is then an outer-product GEMM over the job's tiles (RO out
-// channels broadcast x 16 in channels in lanes), accumulated in the work-item's own partial M
-// (no atomics: wino4_grad_out sums the items' partials in a fixed order).
+// channels broadcast x 16 in channels in lanes), accumulated per range of jobs in a partial M of
+// its own (no atomics: wino4_grad_out sums the ranges' partials in a fixed order).
 #ifndef RO
-#define RO 4
+#define RO 6
 #endif
 
 #include "wino4_transforms_cpu.cl"

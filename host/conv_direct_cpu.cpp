@@ -49,10 +49,8 @@ struct Shape {
 // 1.16-1.18; with 4 images the out-channel kernel wins (0.90-0.92 and 0.94-1.09).
 // F(4x4) at 16 floats takes 2 vectors, not 4 (not measured: no AVX-512 machine since it was
 // written): at 4, a 128-channel job's transformed input (1.2 MB) would outgrow a 1 MiB L2.
-// The F(4x4) weight gradient's block: 6 out channels x 16 in channels at 8 floats (12 ymm
-// accumulators; 4 x 16, 8 chains for 2 FMA units of latency 4, ran 0.93-1.56x as fast, 3
-// in-run alternations over the bench list, 1.1x typical; 2 and 8 were slower than 4), 12 at 16
-// floats (not measured).
+// F(4x4) weight gradient: 6 x 16 at 8 floats (12 ymm accumulators; 0.93-1.56x, typically 1.1x, as
+// fast as 4 x 16 in 3 in-run alternations; 2 and 8 slower than 4), 12 x 16 at 16 (not measured).
 constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 2, 12, 64, 4096, true, 3};
 constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 1, 6, 32, 1024, false, 4};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
@@ -98,16 +96,12 @@ constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
 // not in training (8-iteration paper-config runs: 8.19 vs 8.13 s per iteration), and its chunk
 // buffers raised the pool's peak from 3.61 to 4.13 GiB, so 128-channel layers stay direct.
 constexpr int kWinoGradMinC = 256;
-// F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl) from this many in and out channels, in jobs
-// of this many tiles (16, 32, 64 and 128 ran alike, measured on a first version with the output
-// gradient copied channels-last too), on one work-item per compute unit (4 and 8 per unit ran
-// 0.68-1.02x as fast; the ranges of jobs with partial sums of their own are set in
-// host/conv_wino4_cpu.cpp). In-run alternation, its speed / the
+// F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl; its job size and partial sums are set in
+// host/conv_wino4_cpu.cpp) from this many in and out channels. In-run alternation, its speed / the
 // previous choice's (the direct kernel; F(2x2) at c256 32^2), batch 1 and 4, 2 runs: c32 256^2
 // 1.45-1.71, c64 128^2 1.66-2.33, c128 64^2 1.62-2.17, c128 32^2 1.38-2.99, c256 32^2 1.04-1.40,
 // c256 16^2 0.99-1.28 (batch 1) and 1.55-2.05 (batch 4).
 constexpr int kWino4GradMinC = 32;
-constexpr int kWino4GradTiles = 64;
 constexpr long kWinoGradMinPixels = 1024;
 constexpr size_t kWinoItems = 32;  // persistent work-items, each with its own scratch
 
@@ -173,9 +167,8 @@ bool wino_grad_applies(int N, int C, int O, int H, int W) {
   return mode == 2 || (std::min(C, O) >= kWinoGradMinC && long(N) * H * W >= kWinoGradMinPixels);
 }
 
-// The F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl) of an N x C -> O, H x W layer: H a
-// multiple of 4, W of 16 (whole quarter vectors of 4 tiles per tile row); by default from
-// kWino4GradMinC channels.
+// The F(4x4) weight gradient of an N x C -> O, H x W layer: H a multiple of 4, W of 16 (whole
+// quarter vectors of 4 tiles per tile row); by default from kWino4GradMinC channels.
 bool wino4_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
   if (mode == 0 || mode == 2 || mode == 4 || H % 4 || W % 16) return false;
@@ -316,9 +309,8 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
 // 148-151 -> 172-175, c64 -> 128 129^2 182-184 -> 208-212; from 128 channels slower (c128 -> 256
 // 65^2 224-228 -> 202-210, c512 17^2 167-171 -> 130-137). 16 x 16 tiles were slower.
 constexpr int kOcS2tMaxC = 64;
-// ... in work-items of this many tiles along a row: against one tile per work-item (in-run
-// alternation, 3 runs, batch 4), c32 -> 64 257^2 1.04-1.08x, c64 -> 128 129^2 1.02-1.07x as fast
-// (64 tiles: 1.08-1.13 and 0.98-1.05)
+// ... in work-items of this many tiles of a row: 1.04-1.08x (c32 -> 64 257^2) and 1.02-1.07x (c64 ->
+// 128 129^2) one tile's speed, 3 in-run alternations, batch 4 (64 tiles: 1.08-1.13, 0.98-1.05)
 constexpr int kOcS2tTilesPerItem = 16;
 bool oc_s2t_applies(const ConvDesc& d) {
   const int mode = oc_mode().load();
@@ -334,8 +326,7 @@ void conv3x3t_s2_oc(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * sh.oc_vn * sizeof(float));
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {size_t(CB), size_t(d.O)}, {1, 1}, d.O, d.C, 1, w, wpk->mem());
   tag_conv(d.N, d.O, d.C, d.H, d.W, " bwd_data s2");
-  const int tpr = int(cdiv(size_t(d.W), sh.oc_rp));
-  const int tpw = std::min(tpr, kOcS2tTilesPerItem);
+  const int tpr = int(cdiv(size_t(d.W), sh.oc_rp)), tpw = std::min(tpr, kOcS2tTilesPerItem);
   launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts),
          {size_t(d.H) * cdiv(size_t(tpr), size_t(tpw)), size_t(CB), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H, d.W,
          padded_plane(d.OH, d.OW), tpw, gyb->mem(), wpk->mem(), gx);
@@ -438,7 +429,7 @@ bool conv3x3_winograd_weight_grad(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem
   const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW;
   if (wino4_grad_applies(N, C, O, H, W)) {
     const size_t items = size_t(std::max(1, Runtime::get().info().compute_units));
-    detail::conv3x3_winograd4_weight_grad({N, C, O, H, W, x, d.H, d.W, d.pad, gy, gw, shape().wino4g_ro, kWino4GradTiles,
+    detail::conv3x3_winograd4_weight_grad({N, C, O, H, W, x, d.H, d.W, d.pad, gy, gw, shape().wino4g_ro, 0,
                                            items, [&] { tag_conv(N, C, O, H, W, " bwd_w (Winograd 4x4)"); }});
     return true;
   }

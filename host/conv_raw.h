@@ -80,7 +80,7 @@ void conv3x3_winograd4(const Wino4Args& a);
 // gw (O, C, 3, 3) = the weight gradient of a stride-1 3x3 convolution by Winograd F(4x4, 3x3)
 // (cl/conv_wino4_grad_cpu.cl) of x (N x C planes of SH x SW, zero pad 0 or 1) and gy (N x O x H x
 // W, H a multiple of 4 and W of 16): register block ro out channels x 16 in channels, jobs of tb
-// tiles (a multiple of 16) over `items` work-items, each with its own partial sums
+// tiles (a multiple of 16; 0: the default) over at most `items` work-items
 struct Wino4GradArgs {
   int N, C, O, H, W;
   cl_mem x;

@@ -20,6 +20,10 @@ size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 // 0.59-1.47x as fast, median 0.97; 16: 0.78-1.10), and the partial sums' bytes in all (8 ranges
 // at 512 channels would take 302 MB; this cap keeps 4).
 constexpr size_t kTileRanges = 8;
+// ... and the default job size in tiles (16, 32, 64 and 128 ran alike, measured on a first version
+// with the output gradient copied channels-last too; the caller gives one work-item per compute
+// unit: 4 and 8 per unit ran 0.68-1.02x as fast).
+constexpr int kJobTiles = 64;
 constexpr size_t kMaxPartialBytes = size_t(160) << 20;
 }  // namespace
 
@@ -78,7 +82,8 @@ void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
   launch(kcl, {size_t(PH), size_t(a.N), size_t(CP / 16)}, {1, 1, 1}, a.C, a.SH, a.SW, a.pad, PH, PW, CP, a.x,
          xT->mem());
   const long T = long(a.N) * TH * TW;
-  const int njobs = int(ceil_div(size_t(T), size_t(a.tb)));
+  const int tb = a.tb > 0 ? a.tb : kJobTiles;
+  const int njobs = int(ceil_div(size_t(T), size_t(tb)));
   // Ranges of jobs, each with its own partial M (36 x O x C floats): their number follows the
   // sizes only (kTileRanges, at most kMaxPartialBytes of partials in all), so the sums are the
   // same bit for bit whatever the number of compute units (test_mpi compares runs with 1 and 2).
@@ -92,11 +97,11 @@ void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
   while (size_t(NI) * NG * 2 <= a.items && a.O >= 32 * NG) NG *= 2;
   const int OG = int(ceil_div(size_t(a.O), size_t(NG))), OGP = int(round_up(size_t(OG), size_t(a.ro)));
   const size_t items = size_t(NI) * NG;
-  BufferPtr scratch = rt.alloc(items * 36 * size_t(a.tb) * (CP + OGP) * sizeof(float));
+  BufferPtr scratch = rt.alloc(items * 36 * size_t(tb) * (CP + OGP) * sizeof(float));
   BufferPtr mpart = rt.alloc(size_t(NG) * NR * 36 * size_t(OGP) * CP * sizeof(float));
   if (a.tag) a.tag();
   launch(rt.kernel("conv_wino4_grad_cpu", "wino4_grad", opts), {items}, {1}, a.O, CP, OG, OGP, NR, NI, TH, TW, T,
-         a.tb, njobs, xT->mem(), a.gy, scratch->mem(), mpart->mem());
+         tb, njobs, xT->mem(), a.gy, scratch->mem(), mpart->mem());
   launch(rt.kernel("conv_wino4_grad_cpu", "wino4_grad_out", opts), {size_t(CP / 16), size_t(a.O)}, {1, 1}, a.O, a.C,
          CP, OG, OGP, NR, mpart->mem(), a.gw);
 }
