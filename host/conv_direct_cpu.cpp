@@ -305,7 +305,7 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
 
 // The input gradient of a stride-2, pad-0 3x3 convolution (conv3x3t_s2_oc; G's upsampling
 // transposed convolutions are the same pass) instead of GEMM + col2im, for gradients of at most
-// kOcS2tMaxC channels. GFLOP/s against GEMM + col2im (batch 4, 2 alternations): c32 -> 64 257^2
+// kOcS2tMaxC channels on rows too short for conv3x3t_s2_px (host/conv_s2t_cpu.cpp). GFLOP/s against GEMM + col2im (batch 4, 2 alternations): c32 -> 64 257^2
 // 148-151 -> 172-175, c64 -> 128 129^2 182-184 -> 208-212; from 128 channels slower (c128 -> 256
 // 65^2 224-228 -> 202-210, c512 17^2 167-171 -> 130-137). 16 x 16 tiles were slower.
 constexpr int kOcS2tMaxC = 64;
@@ -325,7 +325,7 @@ void conv3x3t_s2_oc(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   const int CB = int(cdiv(size_t(d.C), 16 * sh.oc_vn));
   BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * sh.oc_vn * sizeof(float));
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {size_t(CB), size_t(d.O)}, {1, 1}, d.O, d.C, 1, w, wpk->mem());
-  tag_conv(d.N, d.O, d.C, d.H, d.W, " bwd_data s2");
+  tag_conv(d.N, d.O, d.C, d.OH, d.OW, " bwd_data s2");
   const int tpr = int(cdiv(size_t(d.W), sh.oc_rp)), tpw = std::min(tpr, kOcS2tTilesPerItem);
   launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts),
          {size_t(d.H) * cdiv(size_t(tpr), size_t(tpw)), size_t(CB), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H, d.W,
@@ -541,12 +541,11 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
 }
 
 bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
-  // Stride 2: few channels on the out-channel kernel; otherwise GEMM + col2im (im2col-free phase
-  // kernels for the adjoint measured slower, e.g. 120 vs 203 GFLOP/s at 128 -> 256 channels, 65x65).
-  if (is_direct_3x3(d, 2) && oc_s2t_applies(d)) {
-    conv3x3t_s2_oc(d, gy, w, gx);
-    return true;
-  }
+  // Stride 2: few channels on the pixel-lane or out-channel kernel; otherwise GEMM + col2im
+  // (faster from 128 channels than both, and than an earlier phase kernel: 203 vs 120 GFLOP/s at
+  // 128 -> 256 channels, 65x65).
+  if (is_direct_3x3(d, 2) && detail::conv3x3t_s2_px(d, gy, w, gx)) return true;
+  if (is_direct_3x3(d, 2) && oc_s2t_applies(d)) return conv3x3t_s2_oc(d, gy, w, gx), true;
   if (!is_direct_3x3(d)) return false;
   // The adjoint of a 3x3 stride-1 convolution with pad p is the 3x3 convolution of gy bordered
   // by 2 - p zeros, with the weight transposed (c <-> o) and flipped; its output is H x W.

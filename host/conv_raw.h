@@ -29,7 +29,8 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);
 bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw);
 // 3x3 kernels: stride 1 with zero pad 1 or 0 for all three; stride 2 (pad 1 or 0) for the
-// forward and the weight gradient (the stride-2 input gradient stays with GEMM + col2im).
+// forward and the weight gradient, pad 0 for the input gradient of at most 64 channels (more
+// stay with GEMM + col2im).
 
 // The layout passes around those kernels, exposed for bench_kernels (memory-bound cases).
 namespace detail {
@@ -91,6 +92,13 @@ struct Wino4GradArgs {
   std::function<void()> tag;
 };
 void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a);
+// gx (N, C, H, W) = the input gradient of a stride-2, pad-0 3x3 convolution (H = 2 OH + 1 or
+// + 2, W likewise) by cl/conv_s2t_cpu.cl (pixels in the lanes) where the mode takes d; false
+// otherwise
+bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
+// ... mode 0 never (as SEMM_CONV_S2T=0), 1 few channels on wide images (the default), 2 every
+// pad-0 case; returns the previous mode
+int set_conv_s2t(int mode);
 // gx (images n0 .. n0 + g - 1) = the adjoint of im2col applied to col (g x C*kh*kw x OH*OW)
 void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx);
 }  // namespace detail

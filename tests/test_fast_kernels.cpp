@@ -423,6 +423,10 @@ std::vector<ConvCase> conv_cases() {
       // ... and at stride 2 with pad 0, x read in place (and the input gradient, gy bordered; by
       // default up to 64 in channels)
       {2, 64, 40, 17, 17, 0, 2}, {1, 64, 32, 9, 9, 0, 2}, {1, 70, 33, 33, 65, 0, 2},
+      // ... and the stride-2 input gradient with pixels in the lanes (cl/conv_s2t_cpu.cl; by
+      // default up to 64 channels from 96 columns, every pad-0 case in the test below): even
+      // sizes, channels not a multiple of the register block, several segments per row
+      {2, 5, 7, 18, 130, 0, 2}, {1, 17, 3, 7, 97, 0, 2},
   };
 }
 
@@ -478,6 +482,20 @@ TEST_CASE("the F(4x4) weight gradient is the same bit for bit whatever the numbe
       INFO("simd " << simd << " items " << items);
       CHECK(std::memcmp(got.data(), first.data(), nw * sizeof(float)) == 0);
     }
+  }
+}
+
+TEST_CASE("the stride-2 input gradient with pixels in the lanes takes every pad-0 case") {
+  std::mt19937 g(83);
+  for (int simd : {16, 8}) {
+    SimdScope scope(simd);
+    const int was = detail::set_conv_s2t(2);
+    for (const ConvCase& c : conv_cases()) {
+      if (c.stride != 2 || c.pad != 0) continue;
+      INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " simd " << simd);
+      CHECK(run_conv_case(c, Pass::BwdData, g) == 0);
+    }
+    detail::set_conv_s2t(was);
   }
 }
 

@@ -1,0 +1,140 @@
+// CPU-shaped input gradient of a stride-2, pad-0 3x3 convolution (the transposed convolution;
+// G's upsampling layers run the same pass), pixels in the lanes, work-group size 1, no local
+// memory, no barriers.
+//
+// gx[n][c][iy][ix] = sum over o and the taps with iy = 2 oy + ky, ix = 2 ox + kx of
+// w[o][c][ky][kx] gy[n][o][oy][ox]. By the parities of (iy, ix) that is four stride-1
+// convolutions of gy with sub-kernels of 2x2, 2x1, 1x2 and 1x1 taps: with iy = 2i + a, ix = 2j + b,
+//   (0, 0): w00 gy[i][j] + w02 gy[i][j-1] + w20 gy[i-1][j] + w22 gy[i-1][j-1]
+//   (0, 1): w01 gy[i][j] + w21 gy[i-1][j]
+//   (1, 0): w10 gy[i][j] + w12 gy[i][j-1]
+//   (1, 1): w11 gy[i][j]
+// A work-item takes one row iy in segments of PV consecutive j: per in channel o it loads the
+// (up to) four gy vectors once, accumulates both column phases for RO out channels (2 x RO
+// vectors), and interleaves the two phases into 2 PV consecutive pixels of gx when it stores.
+// Each weight broadcast feeds one FMA of PV lanes (no wasted lanes, no masked taps).
+//   gyb: gy zero-bordered by 1 (border_s2t: rows of SW = OW + 2 floats, plane stride XS, slack
+//        after the last row): the border stands for i or j = -1 and OH or OW; vectors read past
+//        a row only feed lanes that are not stored (rows padded to 16 floats, so that the loads
+//        at j0 - 1 are aligned, ran 0.93-1.00x as fast: more bytes);
+//   wp:  pack_w_s2t: wp[cb][o][t][r] = w[o][cb RO + r][t] (0 past C), the RO weights of a tap adjacent;
+//   gx:  (N, C, IH, IW), IH = 2 OH + 1 or 2 OH + 2 (the last row then has no taps), IW likewise.
+#ifndef PV
+#define PV 8
+#endif
+#ifndef RO
+#define RO 6
+#endif
+#define CAT_(a, b) a##b
+#define CAT(a, b) CAT_(a, b)
+#define VT CAT(float, PV)
+#define VLOAD CAT(vload, PV)
+#define VSTORE CAT(vstore, PV)
+#if PV == 8
+#define ILO(e, o) __builtin_shufflevector(e, o, 0, 8, 1, 9, 2, 10, 3, 11)
+#define IHI(e, o) __builtin_shufflevector(e, o, 4, 12, 5, 13, 6, 14, 7, 15)
+#else
+#define ILO(e, o) __builtin_shufflevector(e, o, 0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23)
+#define IHI(e, o) __builtin_shufflevector(e, o, 8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31)
+#endif
+
+// gyb[plane][(y + 1) SW + 1 + x] = gy[plane][y][x], zero elsewhere in the plane (stride XS).
+// Work-item (row 0 .. OH + 1, plane).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void border_s2t(int OH, int OW, int XS, __global const float* gy, __global float* gyb) {
+  const int y = get_global_id(0);
+  const long plane = get_global_id(1);
+  __global float* d = gyb + plane * XS + (long)y * SW;
+  const int end = y == OH + 1 ? XS - (OH + 1) * SW : SW;  // the last row takes the slack
+  if (y == 0 || y == OH + 1) {
+    for (int x = 0; x < end; ++x) d[x] = 0.f;
+    return;
+  }
+  __global const float* s = gy + (plane * OH + y - 1) * OW;
+  d[0] = 0.f;
+  int x = 0;
+  for (; x + 16 <= OW; x += 16) vstore16(vload16(0, s + x), 0, d + 1 + x);
+  for (; x < OW; ++x) d[1 + x] = s[x];
+  for (x = OW + 1; x < SW; ++x) d[x] = 0.f;
+}
+
+// Work-item (cb, o).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void pack_w_s2t(int C, int O, __global const float* w, __global float* wp) {
+  const int cb = get_global_id(0), o = get_global_id(1);
+  __global float* q = wp + ((long)cb * O + o) * 9 * RO;
+  for (int t = 0; t < 9; ++t)
+    for (int r = 0; r < RO; ++r) {
+      const int c = cb * RO + r;
+      q[t * RO + r] = c < C ? w[((long)o * C + c) * 9 + t] : 0.f;
+    }
+}
+
+// acc[r] += w[tap][r] * v for the RO out channels
+#define TAP_FMA(acc, tap, v) \
+  _Pragma("unroll") for (int r = 0; r < RO; ++r) acc[r] = fma((VT)(wq[(tap)*RO + r]), v, acc[r]);
+
+// Work-item (cb, row iy, n): the segments of a row; cb first so that the work-items that read
+// the same gy rows run one after the other.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void conv3x3t_s2_px(int C, int O, int IH, int IW, int XS, __global const float* gyb, __global const float* wp,
+                    __global float* gx) {
+  const int spr = (IW + 2 * PV - 1) / (2 * PV);
+  const int cb = get_global_id(0), iy = get_global_id(1), n = get_global_id(2);
+  // p[0 ..] = gy[i][j0 - 1 ..], p[1 ..] = gy[i][j0 ..]; q the same for row i - 1
+  __global const float* row = gyb + (long)n * O * XS + ((iy >> 1) + 1) * SW;
+  __global const float* wb = wp + (long)cb * O * 9 * RO;
+  for (int s = 0; s < spr; ++s) {
+    const int j0 = s * PV;
+    VT ae[RO], ao[RO];
+#pragma unroll
+    for (int r = 0; r < RO; ++r) ae[r] = ao[r] = (VT)(0.f);
+    __global const float* p = row + j0;
+    __global const float* wq = wb;
+    if (iy & 1) {
+      for (int o = 0; o < O; ++o) {
+        const VT a = VLOAD(0, p + 1);
+        TAP_FMA(ae, 3, a)
+        TAP_FMA(ao, 4, a)
+        const VT am = VLOAD(0, p);
+        TAP_FMA(ae, 5, am)
+        p += XS;
+        wq += 9 * RO;
+      }
+    } else {
+      for (int o = 0; o < O; ++o) {
+        const VT a = VLOAD(0, p + 1);
+        TAP_FMA(ae, 0, a)
+        TAP_FMA(ao, 1, a)
+        const VT am = VLOAD(0, p);
+        TAP_FMA(ae, 2, am)
+        const VT b = VLOAD(0, p + 1 - SW);
+        TAP_FMA(ae, 6, b)
+        TAP_FMA(ao, 7, b)
+        const VT bm = VLOAD(0, p - SW);
+        TAP_FMA(ae, 8, bm)
+        p += XS;
+        wq += 9 * RO;
+      }
+    }
+    // 2 PV pixels from ix = 2 j0 per out channel, the row's last segment masked (IW is odd)
+    const int ix0 = 2 * j0, rn = min(2 * PV, IW - ix0);
+    __global float* gn = gx + ((long)n * C * IH + iy) * IW + ix0;
+#pragma unroll
+    for (int r = 0; r < RO; ++r) {
+      const int c = cb * RO + r;
+      if (c >= C) break;
+      __global float* go = gn + (long)c * IH * IW;
+      const VT lo = ILO(ae[r], ao[r]), hi = IHI(ae[r], ao[r]);
+      if (rn == 2 * PV) {
+        VSTORE(lo, 0, go);
+        VSTORE(hi, 0, go + PV);
+      } else {
+        float t[2 * PV];
+        VSTORE(lo, 0, t);
+        VSTORE(hi, 0, t + PV);
+        for (int k = 0; k < rn; ++k) go[k] = t[k];
+      }
+    }
+  }
+}

@@ -1,0 +1,65 @@
+// The input gradient of a stride-2, pad-0 3x3 convolution with pixels in the lanes
+// (cl/conv_s2t_cpu.cl): the four parity phases of gx as stride-1 convolutions of the
+// zero-bordered gy, both column phases of a row in one work-item.
+#include <atomic>
+#include <cstdlib>
+#include <string>
+
+#include "host/conv_raw.h"
+
+namespace semm {
+namespace detail {
+
+namespace {
+// SEMM_CONV_S2T=0: never (A/B runs); set_conv_s2t(2): every pad-0 case (tests).
+std::atomic<int>& s2t_mode() {
+  static std::atomic<int> mode{[] {
+    const char* e = std::getenv("SEMM_CONV_S2T");
+    return e && std::string(e) == "0" ? 0 : 1;
+  }()};
+  return mode;
+}
+// Where it runs by default: gradients of at most kMaxC channels on rows of at least kMinW
+// pixels. In-run alternation against the out-channel kernel (conv3x3t_s2_oc), speed ratios,
+// 2-core Zen 3 (AVX2): c32 -> 64 from 257^2 1.25-1.29 (batch 4), 1.20-1.54 (batch 18); c64 ->
+// 128 from 129^2 1.07-1.20 (batch 4), 1.19-1.25 (batch 18); c32 -> 64 from 65^2 0.99-1.03; c64
+// -> 128 from 33^2 0.86-0.88 and c64 17^2 0.84-0.86 (a 1-pixel last segment per row). Against
+// GEMM + col2im from 128 channels it lost: c128 -> 256 65^2 0.66-0.70, c256 -> 512 33^2 0.50-0.51,
+// c512 17^2 0.49-0.56 (more weights per work-item than L1 holds, short rows).
+constexpr int kMaxC = 64, kMinW = 96;
+// Register block: kPixels j per vector (2 kPixels pixels of gx) x out channels. At 8 floats 16 x
+// 3 (12 ymm accumulators) against the out-channel kernel, c32 257^2 / c64 129^2 batch 4: 1.21-1.31;
+// 16 x 2 0.95-1.08, 8 x 4 1.00-1.03, 8 x 6 0.86-0.90 (spills). Segments of a row in one
+// work-item: a whole row beat 1 (0.71-0.90 of it) and 3 (0.91-0.96). At 16 floats 16 x 12 (24 of
+// 32 zmm registers; not measured: no AVX-512 machine).
+constexpr int kPixels = 16, kBlock8 = 3, kBlock16 = 12;
+size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
+}  // namespace
+
+int set_conv_s2t(int mode) { return s2t_mode().exchange(mode); }
+
+bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
+  const int mode = s2t_mode().load();
+  if (mode == 0 || d.pad != 0 || (mode == 1 && (d.C > kMaxC || d.W < kMinW))) return false;
+  auto& rt = Runtime::get();
+  const int pv = kPixels, ro = rt.simd() == 8 ? kBlock8 : kBlock16;
+  const int SW = d.OW + 2, XS = int(round_up(size_t(d.OH + 2) * SW + 2 * pv, 16));
+  const std::string opts = "-DPV=" + std::to_string(pv) + " -DRO=" + std::to_string(ro) + " -DSW=" + std::to_string(SW);
+  BufferPtr gyb = rt.alloc(size_t(d.N) * d.O * XS * sizeof(float));
+  launch(rt.kernel("conv_s2t_cpu", "border_s2t", opts), {size_t(d.OH) + 2, size_t(d.N) * d.O}, {1, 1}, d.OH, d.OW, XS,
+         gy, gyb->mem());
+  const size_t CB = ceil_div(size_t(d.C), ro);
+  BufferPtr wpk = rt.alloc(CB * d.O * 9 * ro * sizeof(float));
+  launch(rt.kernel("conv_s2t_cpu", "pack_w_s2t", opts), {CB, size_t(d.O)}, {1, 1}, d.C, d.O, w, wpk->mem());
+  rt.set_profile_tag([&] {
+    return "N" + std::to_string(d.N) + " " + std::to_string(d.O) + "->" + std::to_string(d.C) + " " +
+           std::to_string(d.H) + "x" + std::to_string(d.W) + " bwd_data s2 gflop=" +
+           std::to_string(2e-9 * 9 * d.N * d.C * d.O * d.OH * d.OW);
+  });
+  launch(rt.kernel("conv_s2t_cpu", "conv3x3t_s2_px", opts), {CB, size_t(d.H), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H,
+         d.W, XS, gyb->mem(), wpk->mem(), gx);
+  return true;
+}
+
+}  // namespace detail
+}  // namespace semm
