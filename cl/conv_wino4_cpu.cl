@@ -29,6 +29,9 @@
 #include "wino_gemm_cpu.cl"
 #include "wino4_transforms_cpu.cl"
 
+// pairs: (a0 a1 b0 b1 a2 a3 b2 b3 ..), from lane 8 on for P1 (SV_LO / SV_HI: cl/wino_gemm_cpu.cl)
+#define SV_P0(a, b) __builtin_shufflevector(a, b, 0, 1, 16, 17, 2, 3, 18, 19, 4, 5, 20, 21, 6, 7, 22, 23)
+#define SV_P1(a, b) __builtin_shufflevector(a, b, 8, 9, 24, 25, 10, 11, 26, 27, 12, 13, 28, 29, 14, 15, 30, 31)
 // (o0 .. o3) = A^T (m0 .. m5)
 #define WINO4_AT(m0, m1, m2, m3, m4, m5, o0, o1, o2, o3) \
   {                                                     \
@@ -244,10 +247,6 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
             if (TW % 4 == 0 && f0 + 16 <= T) {
               // 4 tiles of one tile row per quarter vector: rows 4ty + i, columns 4(tx + l) + j
               // (interleave the four column vectors; per quarter 16 floats of one output row)
-              const uint16 lo = (uint16)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
-              const uint16 hi = lo + (uint16)8;
-              const uint16 p0 = (uint16)(0, 1, 16, 17, 2, 3, 18, 19, 4, 5, 20, 21, 6, 7, 22, 23);
-              const uint16 p1 = p0 + (uint16)8;
               __global float* yq[4];
 #pragma unroll
               for (int g = 0; g < 4; ++g) {
@@ -256,12 +255,12 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
               }
 #pragma unroll
               for (int i = 0; i < 4; ++i) {
-                const float16 ab0 = shuffle2(q[i][0], q[i][1], lo), ab1 = shuffle2(q[i][0], q[i][1], hi);
-                const float16 cd0 = shuffle2(q[i][2], q[i][3], lo), cd1 = shuffle2(q[i][2], q[i][3], hi);
-                vstore16(shuffle2(ab0, cd0, p0), 0, yq[0] + i * W);
-                vstore16(shuffle2(ab0, cd0, p1), 0, yq[1] + i * W);
-                vstore16(shuffle2(ab1, cd1, p0), 0, yq[2] + i * W);
-                vstore16(shuffle2(ab1, cd1, p1), 0, yq[3] + i * W);
+                const float16 ab0 = SV_LO(q[i][0], q[i][1]), ab1 = SV_HI(q[i][0], q[i][1]);
+                const float16 cd0 = SV_LO(q[i][2], q[i][3]), cd1 = SV_HI(q[i][2], q[i][3]);
+                vstore16(SV_P0(ab0, cd0), 0, yq[0] + i * W);
+                vstore16(SV_P1(ab0, cd0), 0, yq[1] + i * W);
+                vstore16(SV_P0(ab1, cd1), 0, yq[2] + i * W);
+                vstore16(SV_P1(ab1, cd1), 0, yq[3] + i * W);
               }
             } else {
               float qs[4][4][16];

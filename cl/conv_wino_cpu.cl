@@ -146,12 +146,10 @@ void wino_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int 
           int ty = tys[h], tx = txs[h];
           if (rowmode && tx + 16 <= TW && ty < TH) {
             __global float* yp = yo + (2 * ty) * W + 2 * tx;
-            const uint16 lo = (uint16)(0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23);
-            const uint16 hi = lo + (uint16)8;
-            vstore16(shuffle2(q00, q01, lo), 0, yp);
-            vstore16(shuffle2(q00, q01, hi), 1, yp);
-            vstore16(shuffle2(q10, q11, lo), 0, yp + W);
-            vstore16(shuffle2(q10, q11, hi), 1, yp + W);
+            vstore16(SV_LO(q00, q01), 0, yp);
+            vstore16(SV_HI(q00, q01), 1, yp);
+            vstore16(SV_LO(q10, q11), 0, yp + W);
+            vstore16(SV_HI(q10, q11), 1, yp + W);
           } else {
             float q[2][2][16];
             vstore16(q00, 0, q[0][0]);

@@ -3,6 +3,11 @@
 // channels x TB tiles, u (C x RO) and vp (C x TB) contiguous, RO x VT float16 accumulators.
 #ifndef WINO_GEMM_CPU_CL
 #define WINO_GEMM_CPU_CL
+// Lane interleaves for the output stores: (a0 b0 a1 b1 .. a7 b7), (a8 b8 .. a15 b15). Clang's
+// __builtin_shufflevector: PoCL's shuffle2 with the same constant masks compiled to about twice
+// the shuffles plus blends (F(4x4)'s kernel: 681 shuffles and 312 blends against 393 and 96).
+#define SV_LO(a, b) __builtin_shufflevector(a, b, 0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23)
+#define SV_HI(a, b) __builtin_shufflevector(a, b, 8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31)
 __attribute__((always_inline)) inline void wino_block_gemm(int C, __global const float* vp, __global const float* u,
                                                            __global float* mo) {
   float16 acc[RO][VT];
