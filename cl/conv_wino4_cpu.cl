@@ -12,6 +12,8 @@
 // so 16 consecutive tiles of the flattened tile plane (ty * TW + tx) are one contiguous vector per
 // (phase, row, column) offset, with no lanes lost at row ends; the lanes at tx = TW - 1 of the
 // column-offset-1 reads (the patch's columns 4 and 5) take their value from the apart column.
+// -DRAW: the input is read in place instead (zero pad 1 and TW a multiple of 16, see the input
+// transform below).
 // Work-item: a loop over jobs (one job = VT vectors of 16 tiles of one image and a range of
 // out-channel blocks of RO): transform the job's input into its scratch (V: 36 x C x TB); per chunk
 // of OBC out-channel blocks, per xi and block one GEMM (RO x C) x (C x TB) into scratch M (36 x OBC
@@ -172,6 +174,63 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
       fy[h] = pos[h] / TW, fx[h] = TW - 1 - (pos[h] - fy[h] * TW);  // first lane at tx = TW - 1
       fn[h] = min(16, T - pos[h]);                                   // lanes of real tiles
     }
+#ifdef RAW
+    // 1. input transform from the raw input (pad 1, TW a multiple of 16, so a vector's tiles share
+    // their tile row): per patch row the 64 columns from 4 tx0 split by column mod 4 (patch
+    // columns 1 .. 4), columns 0 and 5 the vectors of columns 4 and 1 moved by one tile with the
+    // neighbours' column (or the zero pad) shifted in; B^T along the row, then down the columns
+    __global const float* xn = xq + (long)n * C * H * W;
+    int ty[VT], tx[VT];
+#pragma unroll
+    for (int h = 0; h < VT; ++h) ty[h] = pos[h] / TW, tx[h] = pos[h] - ty[h] * TW;
+    for (int ci = 0; ci < C; ++ci) {
+      __global const float* xc = xn + (long)ci * H * W;
+      if (ci + 1 < C) {  // the next channel's lines
+#pragma unroll
+        for (int h = 0; h < VT; ++h)
+#pragma unroll
+          for (int r = 0; r < 6; ++r) {
+            const int sy = clamp(4 * ty[h] - 1 + r, 0, H - 1);
+#pragma unroll
+            for (int q = 0; q < 4; ++q) __builtin_prefetch(xc + H * W + (long)sy * W + 4 * tx[h] + 16 * q, 0, 3);
+          }
+      }
+#pragma unroll
+      for (int h = 0; h < VT; ++h) {
+        float16 t[6][6];
+#pragma unroll
+        for (int r = 0; r < 6; ++r) {
+          const int sy = 4 * ty[h] - 1 + r;
+          float16 d[6];
+          if (sy < 0 || sy >= H) {
+#pragma unroll
+            for (int j = 0; j < 6; ++j) d[j] = (float16)(0.f);
+          } else {
+            __global const float* q = xc + (long)sy * W + 4 * tx[h];
+            const float16 u0 = vload16(0, q), u1 = vload16(1, q), u2 = vload16(2, q), u3 = vload16(3, q);
+            const float16 e01 = (float16)(u0.even, u1.even), e23 = (float16)(u2.even, u3.even);
+            const float16 o01 = (float16)(u0.odd, u1.odd), o23 = (float16)(u2.odd, u3.odd);
+            d[1] = (float16)(e01.even, e23.even);
+            d[2] = (float16)(o01.even, o23.even);
+            d[3] = (float16)(e01.odd, e23.odd);
+            d[4] = (float16)(o01.odd, o23.odd);
+            const float16 left = (float16)(tx[h] > 0 ? q[-1] : 0.f), right = (float16)(tx[h] + 16 < TW ? q[64] : 0.f);
+            d[0] = __builtin_shufflevector(d[4], left, 16, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14);
+            d[5] = __builtin_shufflevector(d[1], right, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16);
+          }
+          WINO4_BT(d[0], d[1], d[2], d[3], d[4], d[5], t[r][0], t[r][1], t[r][2], t[r][3], t[r][4], t[r][5])
+        }
+        __global float* vo = vs + (long)ci * TB + h * 16;
+#pragma unroll
+        for (int b = 0; b < 6; ++b) {
+          float16 o[6];
+          WINO4_BT(t[0][b], t[1][b], t[2][b], t[3][b], t[4][b], t[5][b], o[0], o[1], o[2], o[3], o[4], o[5])
+#pragma unroll
+          for (int a = 0; a < 6; ++a) vstore16(o[a], 0, vo + (long)(a * 6 + b) * C * TB);
+        }
+      }
+    }
+#else
     // 1. input transform: per column j of the patch B^T d[:, j], then per row t[i, :] B
     __global const float* xn = xq + (long)n * C * 16 * PQ;
     for (int ci = 0; ci < C; ++ci) {
@@ -214,6 +273,7 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
         }
       }
     }
+#endif
     // 2. per chunk of OBC out-channel blocks: per xi and block (RO x C) x (C x TB) into M, then
     // 3. the output transform of the chunk
     for (int obc = obs; obc < obe; obc += OBC) {

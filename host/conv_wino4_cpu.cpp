@@ -52,10 +52,18 @@ void conv3x3_winograd4(const Wino4Args& a) {
   const int TH = a.H / 4, TW = a.W / 4;
   // 16 phase planes of (TH + 1) x TW, slack for the last vector's over-reads, the apart column
   const int PQ = int(round_up(size_t(TH + 1) * TW + 16 + TH + 1, 16));
+  // "Same" inputs whose tile rows are whole 16-tile vectors are read in place (-DRAW), without the
+  // phase split (a pass over the input). In-run alternation against the split, speed ratios, batch 4:
+  // fwd c32 256^2 1.29-1.31, c64 128^2 1.27-1.34, c128 64^2 1.21-1.25, bwd data c32 256^2
+  // 1.20; batch 18 c32 256^2 1.21-1.39 (the kernel itself as fast, the split's pass saved).
+  const bool raw = a.spad == 1 && TW % 16 == 0 && a.SH == a.H && a.SW == a.W;
   const std::string opts = "-DRO=" + std::to_string(a.ro) + " -DVT=" + std::to_string(a.vt);
-  BufferPtr xq = rt.alloc(size_t(a.N) * a.INC * 16 * PQ * sizeof(float));
-  launch(rt.kernel("conv_wino4_cpu", "phase_split4", opts), {size_t(a.N) * a.INC, 4}, {1, 1}, a.SH, a.SW, a.spad,
-         TH + 1, TW, PQ, a.src, xq->mem());
+  BufferPtr xq;
+  if (!raw) {
+    xq = rt.alloc(size_t(a.N) * a.INC * 16 * PQ * sizeof(float));
+    launch(rt.kernel("conv_wino4_cpu", "phase_split4", opts), {size_t(a.N) * a.INC, 4}, {1, 1}, a.SH, a.SW, a.spad,
+           TH + 1, TW, PQ, a.src, xq->mem());
+  }
   const int OBN = int(ceil_div(size_t(a.OUTC), a.ro));
   const WinoJobs j = wino_jobs(a.N, TH, TW, a.vt, OBN, a.items, true);
   const size_t TB = size_t(16) * a.vt, MB = ceil_div(size_t(OBN), size_t(j.nobg));
@@ -68,8 +76,8 @@ void conv3x3_winograd4(const Wino4Args& a) {
          a.OUTC, OBN, a.flip, a.w, up->mem());
   BufferPtr scratch = rt.alloc(j.items * 36 * (size_t(a.INC) + OBC * a.ro) * TB * sizeof(float));
   if (a.tag) a.tag();
-  launch(rt.kernel("conv_wino4_cpu", "wino4_fwd", opts), {j.items}, {1}, a.INC, a.OUTC, TH, TW, PQ, j.nblk, int(j.jobs),
-         OBN, j.nobg, int(OBC), xq->mem(), up->mem(), scratch->mem(), a.out);
+  launch(rt.kernel("conv_wino4_cpu", "wino4_fwd", opts + (raw ? " -DRAW" : "")), {j.items}, {1}, a.INC, a.OUTC, TH, TW,
+         PQ, j.nblk, int(j.jobs), OBN, j.nobg, int(OBC), raw ? a.src : xq->mem(), up->mem(), scratch->mem(), a.out);
 }
 
 void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
