@@ -70,9 +70,18 @@ void pack_w_s2t(int C, int O, __global const float* w, __global float* wp) {
     }
 }
 
-// acc[r] += w[tap][r] * v for the RO out channels
+// One gy row q (q[1 ..] = gy[.][j0 ..], q[0 ..] = gy[.][j0 - 1 ..]) into both column phases of the
+// RO out channels: ae += w[te] gy[j] + w[tm] gy[j - 1], ao += w[to] gy[j]
 #define TAP_FMA(acc, tap, v) \
   _Pragma("unroll") for (int r = 0; r < RO; ++r) acc[r] = fma((VT)(wq[(tap)*RO + r]), v, acc[r]);
+#define ROW_TAPS(q, te, to, tm)     \
+  {                                 \
+    const VT a = VLOAD(0, (q) + 1); \
+    TAP_FMA(ae, te, a)              \
+    TAP_FMA(ao, to, a)              \
+    const VT am = VLOAD(0, q);      \
+    TAP_FMA(ae, tm, am)             \
+  }
 
 // Work-item (cb, row iy, n): the segments of a row; cb first so that the work-items that read
 // the same gy rows run one after the other.
@@ -81,7 +90,7 @@ void conv3x3t_s2_px(int C, int O, int IH, int IW, int XS, __global const float* 
                     __global float* gx) {
   const int spr = (IW + 2 * PV - 1) / (2 * PV);
   const int cb = get_global_id(0), iy = get_global_id(1), n = get_global_id(2);
-  // p[0 ..] = gy[i][j0 - 1 ..], p[1 ..] = gy[i][j0 ..]; q the same for row i - 1
+  // gy row i = iy / 2 (bordered row i + 1); p = row + j0 below, p - SW the same in row i - 1
   __global const float* row = gyb + (long)n * O * XS + ((iy >> 1) + 1) * SW;
   __global const float* wb = wp + (long)cb * O * 9 * RO;
   for (int s = 0; s < spr; ++s) {
@@ -91,33 +100,15 @@ void conv3x3t_s2_px(int C, int O, int IH, int IW, int XS, __global const float* 
     for (int r = 0; r < RO; ++r) ae[r] = ao[r] = (VT)(0.f);
     __global const float* p = row + j0;
     __global const float* wq = wb;
-    if (iy & 1) {
-      for (int o = 0; o < O; ++o) {
-        const VT a = VLOAD(0, p + 1);
-        TAP_FMA(ae, 3, a)
-        TAP_FMA(ao, 4, a)
-        const VT am = VLOAD(0, p);
-        TAP_FMA(ae, 5, am)
-        p += XS;
-        wq += 9 * RO;
-      }
-    } else {
-      for (int o = 0; o < O; ++o) {
-        const VT a = VLOAD(0, p + 1);
-        TAP_FMA(ae, 0, a)
-        TAP_FMA(ao, 1, a)
-        const VT am = VLOAD(0, p);
-        TAP_FMA(ae, 2, am)
-        const VT b = VLOAD(0, p + 1 - SW);
-        TAP_FMA(ae, 6, b)
-        TAP_FMA(ao, 7, b)
-        const VT bm = VLOAD(0, p - SW);
-        TAP_FMA(ae, 8, bm)
-        p += XS;
-        wq += 9 * RO;
+    if (iy & 1) {  // ky = 1: taps 3 (even columns), 4 (odd), 5 (even, j - 1) on row i
+      for (int o = 0; o < O; ++o, p += XS, wq += 9 * RO) ROW_TAPS(p, 3, 4, 5)
+    } else {  // ky = 0 on row i, ky = 2 on row i - 1
+      for (int o = 0; o < O; ++o, p += XS, wq += 9 * RO) {
+        ROW_TAPS(p, 0, 1, 2)
+        ROW_TAPS(p - SW, 6, 7, 8)
       }
     }
-    // 2 PV pixels from ix = 2 j0 per out channel, the row's last segment masked (IW is odd)
+    // 2 PV pixels from ix = 2 j0 per out channel, the row's last segment masked
     const int ix0 = 2 * j0, rn = min(2 * PV, IW - ix0);
     __global float* gn = gx + ((long)n * C * IH + iy) * IW + ix0;
 #pragma unroll
