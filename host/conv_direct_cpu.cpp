@@ -305,9 +305,10 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
 
 // The input gradient of a stride-2, pad-0 3x3 convolution (conv3x3t_s2_oc; G's upsampling
 // transposed convolutions are the same pass) instead of GEMM + col2im, for gradients of at most
-// kOcS2tMaxC channels on rows too short for conv3x3t_s2_px (host/conv_s2t_cpu.cpp). GFLOP/s against GEMM + col2im (batch 4, 2 alternations): c32 -> 64 257^2
-// 148-151 -> 172-175, c64 -> 128 129^2 182-184 -> 208-212; from 128 channels slower (c128 -> 256
-// 65^2 224-228 -> 202-210, c512 17^2 167-171 -> 130-137). 16 x 16 tiles were slower.
+// kOcS2tMaxC channels on rows too short for conv3x3t_s2_px (host/conv_s2t_cpu.cpp). GFLOP/s
+// against GEMM + col2im (batch 4, 2 alternations): c32 -> 64 257^2 148-151 -> 172-175, c64 ->
+// 128 129^2 182-184 -> 208-212; from 128 channels slower (c128 -> 256 65^2 224-228 -> 202-210,
+// c512 17^2 167-171 -> 130-137). 16 x 16 tiles were slower.
 constexpr int kOcS2tMaxC = 64;
 // ... in work-items of this many tiles of a row: 1.04-1.08x (c32 -> 64 257^2) and 1.02-1.07x (c64 ->
 // 128 129^2) one tile's speed, 3 in-run alternations, batch 4 (64 tiles: 1.08-1.13, 0.98-1.05)
