@@ -12,8 +12,8 @@
 // so 16 consecutive tiles of the flattened tile plane (ty * TW + tx) are one contiguous vector per
 // (phase, row, column) offset, with no lanes lost at row ends; the lanes at tx = TW - 1 of the
 // column-offset-1 reads (the patch's columns 4 and 5) take their value from the apart column.
-// -DRAW: the input is read in place instead (zero pad 1 and TW a multiple of 16, see the input
-// transform below).
+// -DRAW=1 / 2: the input is read in place instead (zero pad 1; TW a multiple of 16, or 8 with two
+// tile rows per vector; see the input transform below).
 // Work-item: a loop over jobs (one job = VT vectors of 16 tiles of one image and a range of
 // out-channel blocks of RO): transform the job's input into its scratch (V: 36 x C x TB); per chunk
 // of OBC out-channel blocks, per xi and block one GEMM (RO x C) x (C x TB) into scratch M (36 x OBC
@@ -175,8 +175,8 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
       fn[h] = min(16, T - pos[h]);                                   // lanes of real tiles
     }
 #ifdef RAW
-    // 1. input transform from the raw input (pad 1, TW a multiple of 16, so a vector's tiles share
-    // their tile row): per patch row the 64 columns from 4 tx0 split by column mod 4 (patch
+    // 1. input transform from the raw input (pad 1; RAW 1: TW a multiple of 16, so a vector's tiles
+    // share their tile row; RAW 2 below): per patch row the 64 columns from 4 tx0 split by column mod 4 (patch
     // columns 1 .. 4), columns 0 and 5 the vectors of columns 4 and 1 moved by one tile with the
     // neighbours' column (or the zero pad) shifted in; B^T along the row, then down the columns
     __global const float* xn = xq + (long)n * C * H * W;
@@ -192,7 +192,9 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
           for (int r = 0; r < 6; ++r) {
             const int sy = clamp(4 * ty[h] - 1 + r, 0, H - 1);
 #pragma unroll
-            for (int q = 0; q < 4; ++q) __builtin_prefetch(xc + H * W + (long)sy * W + 4 * tx[h] + 16 * q, 0, 3);
+            for (int q = 0; q < 4; ++q)  // (RAW 2: rows sy and sy + 4, 32 columns each)
+              __builtin_prefetch(xc + H * W + (RAW == 2 ? (long)min(sy + 4 * (q >> 1), H - 1) * W + 16 * (q & 1)
+                                                        : (long)sy * W + 4 * tx[h] + 16 * q), 0, 3);
           }
       }
 #pragma unroll
@@ -202,6 +204,25 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
         for (int r = 0; r < 6; ++r) {
           const int sy = 4 * ty[h] - 1 + r;
           float16 d[6];
+#if RAW == 2
+          // TW = 8: lanes 0-7 tile row ty, lanes 8-15 tile row ty + 1 (input rows 4 apart), each
+          // half a whole image row of 32 columns split by column mod 4; the pads at both ends
+          const int sb = sy + 4;
+          const bool va = sy >= 0 && sy < H, vb = sb >= 0 && sb < H;
+          __global const float* qa = xc + (long)clamp(sy, 0, H - 1) * W;
+          __global const float* qb = xc + (long)clamp(sb, 0, H - 1) * W;
+          const float16 a0 = vload16(0, qa), a1 = vload16(1, qa), b0 = vload16(0, qb), b1 = vload16(1, qb);
+          const float16 ea = (float16)(a0.even, a1.even), oa = (float16)(a0.odd, a1.odd);
+          const float16 eb = (float16)(b0.even, b1.even), ob = (float16)(b0.odd, b1.odd);
+          const float16 zero = (float16)(0.f);
+          const int16 keep = select((int16)(vb ? -1 : 0), (int16)(va ? -1 : 0), lane < 8);
+          d[1] = select(zero, (float16)(ea.even, eb.even), keep);
+          d[2] = select(zero, (float16)(oa.even, ob.even), keep);
+          d[3] = select(zero, (float16)(ea.odd, eb.odd), keep);
+          d[4] = select(zero, (float16)(oa.odd, ob.odd), keep);
+          d[0] = __builtin_shufflevector(d[4], zero, 16, 0, 1, 2, 3, 4, 5, 6, 16, 8, 9, 10, 11, 12, 13, 14);
+          d[5] = __builtin_shufflevector(d[1], zero, 1, 2, 3, 4, 5, 6, 7, 16, 9, 10, 11, 12, 13, 14, 15, 16);
+#else
           if (sy < 0 || sy >= H) {
 #pragma unroll
             for (int j = 0; j < 6; ++j) d[j] = (float16)(0.f);
@@ -218,6 +239,7 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
             d[0] = __builtin_shufflevector(d[4], left, 16, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14);
             d[5] = __builtin_shufflevector(d[1], right, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16);
           }
+#endif
           WINO4_BT(d[0], d[1], d[2], d[3], d[4], d[5], t[r][0], t[r][1], t[r][2], t[r][3], t[r][4], t[r][5])
         }
         __global float* vo = vs + (long)ci * TB + h * 16;

@@ -52,11 +52,13 @@ void conv3x3_winograd4(const Wino4Args& a) {
   const int TH = a.H / 4, TW = a.W / 4;
   // 16 phase planes of (TH + 1) x TW, slack for the last vector's over-reads, the apart column
   const int PQ = int(round_up(size_t(TH + 1) * TW + 16 + TH + 1, 16));
-  // "Same" inputs whose tile rows are whole 16-tile vectors are read in place (-DRAW), without the
-  // phase split (a pass over the input). In-run alternation against the split, speed ratios, batch 4:
-  // fwd c32 256^2 1.29-1.31, c64 128^2 1.27-1.34, c128 64^2 1.21-1.25, bwd data c32 256^2
-  // 1.20; batch 18 c32 256^2 1.21-1.39 (the kernel itself as fast, the split's pass saved).
-  const bool raw = a.spad == 1 && TW % 16 == 0 && a.SH == a.H && a.SW == a.W;
+  // "Same" inputs whose tile rows are whole 16-tile vectors (-DRAW=1), or 32 wide with two tile
+  // rows per vector (-DRAW=2), are read in place, without the phase split (a pass over the input).
+  // In-run alternation against the split, speed ratios: batch 4 fwd c32 256^2 1.29-1.31, c64 128^2
+  // 1.27-1.34, c128 64^2 1.21-1.25, bwd data c32 256^2 1.20; batch 18 c32 256^2 1.21-1.39 (the
+  // kernel itself as fast, the split's pass saved). 32^2: c128 batch 1 / 4 1.13-1.25 / 1.33, c256
+  // 1.27 / 1.09-1.14, batch 18 1.43-1.49, bwd data c256 batch 1 1.22.
+  const int raw = a.spad != 1 || a.SH != a.H || a.SW != a.W ? 0 : TW % 16 == 0 ? 1 : TW == 8 ? 2 : 0;
   const std::string opts = "-DRO=" + std::to_string(a.ro) + " -DVT=" + std::to_string(a.vt);
   BufferPtr xq;
   if (!raw) {
@@ -76,7 +78,7 @@ void conv3x3_winograd4(const Wino4Args& a) {
          a.OUTC, OBN, a.flip, a.w, up->mem());
   BufferPtr scratch = rt.alloc(j.items * 36 * (size_t(a.INC) + OBC * a.ro) * TB * sizeof(float));
   if (a.tag) a.tag();
-  launch(rt.kernel("conv_wino4_cpu", "wino4_fwd", opts + (raw ? " -DRAW" : "")), {j.items}, {1}, a.INC, a.OUTC, TH, TW,
+  launch(rt.kernel("conv_wino4_cpu", "wino4_fwd", opts + (raw ? " -DRAW=" + std::to_string(raw) : "")), {j.items}, {1}, a.INC, a.OUTC, TH, TW,
          PQ, j.nblk, int(j.jobs), OBN, j.nobg, int(OBC), raw ? a.src : xq->mem(), up->mem(), scratch->mem(), a.out);
 }
 

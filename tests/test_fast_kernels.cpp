@@ -404,8 +404,9 @@ std::vector<ConvCase> conv_cases() {
       // such case): one tile row, out channels not a multiple of the block; flattened tile
       // vectors; rows with a partial last vector; out-channel blocks split over work-items
       {1, 64, 31, 4, 64},     {2, 65, 17, 8, 36},  {2, 64, 24, 8, 96},  {1, 64, 100, 4, 64},
-      // ... read in place (pad 1, W a multiple of 64): vectors with neighbours on both sides
-      {2, 5, 7, 8, 128},      {1, 33, 17, 12, 192},
+      // ... read in place (pad 1, W a multiple of 64): vectors with neighbours on both sides; W = 32
+      // (two tile rows per vector), an odd number of tile rows
+      {2, 5, 7, 8, 128},      {1, 33, 17, 12, 192}, {2, 9, 5, 12, 32},
       // ... and the F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl; H a multiple of 4, W of 16,
       // by default from 32 channels): quarter vectors across images and a partial last vector,
       // out channels split in groups (few jobs) with a group not a multiple of the block, in
