@@ -13,7 +13,7 @@
 // (up to) four gy vectors once, accumulates both column phases for RO out channels (2 x RO
 // vectors), and interleaves the two phases into 2 PV consecutive pixels of gx when it stores.
 // Each weight broadcast feeds one FMA of PV lanes (no wasted lanes, no masked taps).
-//   gyb: gy zero-bordered by 1 (border_s2t: rows of SW = OW + 2 floats, plane stride XS, slack
+//   gyb: gy zero-bordered by 1 (host conv3x3_bordered_copy: rows of SW = OW + 2 floats, plane stride XS, slack
 //        after the last row): the border stands for i or j = -1 and OH or OW; vectors read past
 //        a row only feed lanes that are not stored (rows padded to 16 floats, so that the loads
 //        at j0 - 1 are aligned, ran 0.93-1.00x as fast: more bytes);
@@ -37,26 +37,6 @@
 #define ILO(e, o) __builtin_shufflevector(e, o, 0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23)
 #define IHI(e, o) __builtin_shufflevector(e, o, 8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31)
 #endif
-
-// gyb[plane][(y + 1) SW + 1 + x] = gy[plane][y][x], zero elsewhere in the plane (stride XS).
-// Work-item (row 0 .. OH + 1, plane).
-__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void border_s2t(int OH, int OW, int XS, __global const float* gy, __global float* gyb) {
-  const int y = get_global_id(0);
-  const long plane = get_global_id(1);
-  __global float* d = gyb + plane * XS + (long)y * SW;
-  const int end = y == OH + 1 ? XS - (OH + 1) * SW : SW;  // the last row takes the slack
-  if (y == 0 || y == OH + 1) {
-    for (int x = 0; x < end; ++x) d[x] = 0.f;
-    return;
-  }
-  __global const float* s = gy + (plane * OH + y - 1) * OW;
-  d[0] = 0.f;
-  int x = 0;
-  for (; x + 16 <= OW; x += 16) vstore16(vload16(0, s + x), 0, d + 1 + x);
-  for (; x < OW; ++x) d[1 + x] = s[x];
-  for (x = OW + 1; x < SW; ++x) d[x] = 0.f;
-}
 
 // Work-item (cb, o).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))

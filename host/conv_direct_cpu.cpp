@@ -200,8 +200,7 @@ BufferPtr phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem 
   return xp;
 }
 
-// Plane stride of the zero-bordered copy for an H x W output: (H+2) x (W+2) plus slack for the
-// over-reads of the last segment / pixel vector (see the .cl).
+// Plane stride of the bordered copy for an H x W output: (H+2) x (W+2) plus over-read slack.
 int padded_plane(int H, int W) { return int(round_up(size_t(H + 2) * (W + 2) + shape().seg() + 16, 16)); }
 
 // Zero-bordered copy for an OH x OW output: planes of src (SH x SW) placed at row / column
@@ -501,6 +500,7 @@ namespace detail {
 BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src) {
   return bordered(planes, SH, SW, off, OH, OW, src);
 }
+int conv3x3_bordered_stride(int OH, int OW) { return padded_plane(OH, OW); }
 BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src) {
   return phase_split(planes, H, W, pad, OH, OW, src);
 }

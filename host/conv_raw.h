@@ -36,6 +36,8 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
 namespace detail {
 // zero-bordered copy of `planes` SH x SW planes for an OH x OW stride-1 3x3 output (offset off)
 BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src);
+// ... its plane stride (floats; slack after the last row for over-reads of up to 32 floats)
+int conv3x3_bordered_stride(int OH, int OW);
 // the four phases of each H x W plane for an OH x OW stride-2 3x3 output (zero pad 0 or 1)
 BufferPtr conv3x3_phase_split(int planes, int H, int W, int pad, int OH, int OW, cl_mem src);
 // Winograd for the stride-1 3x3 passes: 0 never (as SEMM_WINOGRAD=0), 1 F(4x4) or F(2x2) where

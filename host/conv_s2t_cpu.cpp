@@ -43,11 +43,10 @@ bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   if (mode == 0 || d.pad != 0 || (mode == 1 && (d.C > kMaxC || d.W < kMinW))) return false;
   auto& rt = Runtime::get();
   const int pv = kPixels, ro = rt.simd() == 8 ? kBlock8 : kBlock16;
-  const int SW = d.OW + 2, XS = int(round_up(size_t(d.OH + 2) * SW + 2 * pv, 16));
+  // gy bordered by 1 (its slack, at least seg() + 16 >= 2 pv floats, covers the over-reads)
+  const int SW = d.OW + 2, XS = conv3x3_bordered_stride(d.OH, d.OW);
   const std::string opts = "-DPV=" + std::to_string(pv) + " -DRO=" + std::to_string(ro) + " -DSW=" + std::to_string(SW);
-  BufferPtr gyb = rt.alloc(size_t(d.N) * d.O * XS * sizeof(float));
-  launch(rt.kernel("conv_s2t_cpu", "border_s2t", opts), {size_t(d.OH) + 2, size_t(d.N) * d.O}, {1, 1}, d.OH, d.OW, XS,
-         gy, gyb->mem());
+  BufferPtr gyb = conv3x3_bordered_copy(d.N * d.O, d.OH, d.OW, 1, d.OH, d.OW, gy);
   const size_t CB = ceil_div(size_t(d.C), ro);
   BufferPtr wpk = rt.alloc(CB * d.O * 9 * ro * sizeof(float));
   launch(rt.kernel("conv_s2t_cpu", "pack_w_s2t", opts), {CB, size_t(d.O)}, {1, 1}, d.C, d.O, w, wpk->mem());
