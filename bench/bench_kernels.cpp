@@ -494,6 +494,13 @@ int main(int argc, char** argv) {
   bench_fir("fir_blur_d_c128_64", 4 * 128, 64, 1, 1, 2, 2);
   bench_fir("fir_blur_down2_c32_256", 4 * 32, 256, 1, 2, 1, 1);
   bench_fir("fir_blur_up2_c32_128", 4 * 32, 128, 2, 1, 2, 1);
+  bench_fir("fir_blur_down2_c128_64", 4 * 128, 64, 1, 2, 1, 1);
+  bench_fir("fir_blur_down2_c64_128", 4 * 64, 128, 1, 2, 1, 1);
+  bench_fir("fir_blur_g_c256_65", 4 * 256, 65, 1, 1, 1, 1);
+  bench_fir("fir_blur_g_c64_129", 4 * 64, 129, 1, 1, 1, 1);
+  bench_fir("fir_blur_d_c64_128", 4 * 64, 128, 1, 1, 2, 2);
+  bench_fir("fir_blur_d_c256_32", 4 * 256, 32, 1, 1, 2, 2);
+  bench_fir("fir_blur_d_c512_8", 4 * 512, 8, 1, 1, 2, 2);
   bench_elementwise(32, 256);
   bench_elementwise(128, 64);
   bench_layout();

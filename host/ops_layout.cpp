@@ -44,6 +44,14 @@ std::vector<float> separable_factors(const std::vector<float>& kk, int kh, int k
   return f;
 }
 
+// The separable rows kernel's private-row variant (cl/resample.cl, FIR_BUF; a 256-float row
+// with the row at offset 16): rows of at most 160 columns (down 2: 96) with pads of 0..16, where
+// its vector blocks up to the row ends beat the point-wise row ends (in-run alternation: 1.2-1.8x
+// at 129 and 65 columns, 2-3x at 32, 5x at 8); on wider rows it ran 0.75-1.2x, so they stay.
+bool fir_buffered(const std::vector<float>& sep, int down, int W, int px0, int px1) {
+  return !sep.empty() && W <= (down == 2 ? 96 : 160) && px0 >= 0 && px0 <= 16 && px1 >= 0 && px1 <= 16;
+}
+
 size_t rows_per_item(long rows, long row_len) {
   return size_t(std::max<long>(1, std::min<long>(std::max<long>(1, rows / 16), (16384 + row_len - 1) / row_len)));
 }
@@ -69,7 +77,7 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
     const std::vector<float> sep = up == 1 && down <= 2 && kw <= 5 ? separable_factors(kk, kh, kw) : std::vector<float>{};
     const std::string opts = "-DFIR_KH=" + std::to_string(kh) + " -DFIR_KW=" + std::to_string(kw) +
                              " -DFIR_UP=" + std::to_string(up) + " -DFIR_DOWN=" + std::to_string(down) +
-                             (sep.empty() ? "" : " -DFIR_SEP");
+                             (sep.empty() ? "" : " -DFIR_SEP") + (fir_buffered(sep, down, W, px0, px1) ? " -DFIR_BUF -DFIR_BUF_N=256 -DFIR_BUF_OFF=16" : "");
     const Tensor& taps = taps_on_device(kk);
     launch(Runtime::get().kernel("resample", "fir_rows", opts), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk),
            x.mem(), H, W, taps.mem(), px0, py0, OH, OW, y.mem(), sep.empty() ? taps.mem() : taps_on_device(sep).mem());
