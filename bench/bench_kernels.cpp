@@ -501,6 +501,9 @@ int main(int argc, char** argv) {
   bench_fir("fir_blur_d_c64_128", 4 * 64, 128, 1, 1, 2, 2);
   bench_fir("fir_blur_d_c256_32", 4 * 256, 32, 1, 1, 2, 2);
   bench_fir("fir_blur_d_c512_8", 4 * 512, 8, 1, 1, 2, 2);
+  bench_fir("fir_blur_up2_c128_64", 4 * 128, 64, 2, 1, 2, 1);
+  bench_fir("fir_blur_up2_c256_32", 4 * 256, 32, 2, 1, 2, 1);
+  bench_fir("fir_blur_up2_c512_8", 4 * 512, 8, 2, 1, 2, 1);
   bench_elementwise(32, 256);
   bench_elementwise(128, 64);
   bench_layout();

@@ -328,67 +328,6 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
 #pragma unroll
   for (int i = 0; i < FIR_KW; ++i) wb[i] = sep[FIR_KH + i];
 #endif
-#ifdef FIR_BUF
-  // Narrow rows (the host's choice): the vertical sums of a row go to a private row with
-  // zero pads (left of FIR_BUF_OFF, right of the row), so both passes run in 16-wide blocks up to
-  // the row ends (the last block shifted left, overlapping) and no output goes point by point.
-  // The horizontal pass of a row runs one row behind its vertical pass (two private rows), so its
-  // unaligned loads do not wait on the stores just made.
-  float vb0[FIR_BUF_N], vb1[FIR_BUF_N];
-  for (int i = 0; i < FIR_BUF_N; ++i) vb0[i] = vb1[i] = 0.f;
-  const int b0 = FIR_BUF_OFF - px0;
-  for (long r = r0; r <= r1; ++r) {
-    if (r < r1) {
-      const int oy = (int)(r % OH);
-      __global const float* xp = x + (r / OH) * H * W;
-      float* vb = (r & 1) ? vb1 : vb0;
-      if (W >= 16) {
-        for (int c = 0; c < W; c += 16) {
-          const int cc = min(c, W - 16);
-          float16 v;
-          FIR_VSUM(v, cc)
-          vstore16(v, 0, vb + FIR_BUF_OFF + cc);
-        }
-      } else {
-        for (int c = 0; c < W; ++c) {
-          float v = 0.f;
-#pragma unroll
-          for (int ky = 0; ky < FIR_KH; ++ky) {
-            const int iy = oy * FIR_DOWN + ky - py0;
-            if (iy >= 0 && iy < H) v += wa[ky] * xp[iy * W + c];
-          }
-          vb[FIR_BUF_OFF + c] = v;
-        }
-      }
-    }
-    const long hr = r - 1;
-    if (hr < r0 || hr >= r1) continue;
-    const float* vb = (hr & 1) ? vb1 : vb0;
-    __global float* yr = y + hr * OW;
-    if (OW >= 16) {
-      for (int o = 0; o < OW; o += 16) {
-        const int ox = min(o, OW - 16), u = b0 + FIR_DOWN * ox;
-        float16 v0 = vload16(0, vb + u), v1 = vload16(0, vb + u + 16);
-#if FIR_DOWN == 2
-        float16 v2 = vload16(0, vb + u + 32), acc = (float16)(0.f);
-#pragma unroll
-        for (int kx = 0; kx < FIR_KW; ++kx)
-          acc += wb[kx] * (float16)(lane_shift(v0, v1, kx).even, lane_shift(v1, v2, kx).even);
-        vstore16(acc, 0, yr + ox);
-#else
-        vstore16(FIR_HSUM(v0, v1), 0, yr + ox);
-#endif
-      }
-    } else {
-      for (int ox = 0; ox < OW; ++ox) {
-        float s = 0.f;
-#pragma unroll
-        for (int kx = 0; kx < FIR_KW; ++kx) s += wb[kx] * vb[b0 + FIR_DOWN * ox + kx];
-        yr[ox] = s;
-      }
-    }
-  }
-#else
   // interior: [lo, hi) for the first output of a 16-wide block (hi4: 4-wide), every read in the row
   int lo, hi, hi4;
   if (FIR_UP == 2) {  // ox0 >= px0 and (ox0 + kw - px0) / 2 + V / 2 - 1 <= W - 1
@@ -477,7 +416,6 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows(long rows,
       vstore4(fir_block4(xp, H, W, kk, px0, py0, oy, ox), 0, yr + ox);
     for (; ox < OW; ++ox) yr[ox] = fir_point(xp, H, W, kk, px0, py0, oy, ox);
   }
-#endif
 }
 
 #endif  // FIR_KH

@@ -44,12 +44,16 @@ std::vector<float> separable_factors(const std::vector<float>& kk, int kh, int k
   return f;
 }
 
-// The separable rows kernel's private-row variant (cl/resample.cl, FIR_BUF; a 256-float row
-// with the row at offset 16): rows of at most 160 columns (down 2: 96) with pads of 0..16, where
-// its vector blocks up to the row ends beat the point-wise row ends (in-run alternation: 1.2-1.8x
-// at 129 and 65 columns, 2-3x at 32, 5x at 8); on wider rows it ran 0.75-1.2x, so they stay.
-bool fir_buffered(const std::vector<float>& sep, int down, int W, int px0, int px1) {
-  return !sep.empty() && W <= (down == 2 ? 96 : 160) && px0 >= 0 && px0 <= 16 && px1 >= 0 && px1 <= 16;
+// The separable rows kernel on a private row (cl/fir_rows_buf_cpu.cl), which also takes up 2:
+// rows of at most 160 columns (down 2: 96) with pads of 0..16. Against the register kernel
+// (resample.cl's fir_rows: its row ends go point by point; up 2 on all 16 taps), in-run
+// alternation, speed ratios: down 1 at 129 / 65 / 32 / 8 columns 1.4-1.5 / 1.8-3.4 / 3.6-4.7 /
+// 4.0-4.8; down 2 at 64 1.7-2.1; up 2 from 128 / 64 / 32 / 8 columns 1.2-1.6 / 1.6-2.3 / 2.3-2.4
+// / 2.1-2.3. Wider rows stay on the register kernel: down 1 at 256 ran 0.93-1.23, down 2 at 128
+// and 256 0.75-0.91.
+bool fir_buffered(int up, int down, int kw, int W, int px0, int px1) {
+  if (kw > 5 || px0 < 0 || px0 > 16 || px1 < 0 || px1 > 16) return false;
+  return up == 1 ? (down == 1 && W <= 160) || (down == 2 && W <= 96) : up == 2 && down == 1 && W <= 160;
 }
 
 size_t rows_per_item(long rows, long row_len) {
@@ -74,13 +78,20 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
              std::to_string(kh) + " up" + std::to_string(up) + " down" + std::to_string(down);
     });
     // taps and factors as build constants (a handful of builds: the SEMM blurs and their adjoints)
-    const std::vector<float> sep = up == 1 && down <= 2 && kw <= 5 ? separable_factors(kk, kh, kw) : std::vector<float>{};
+    const bool buf = fir_buffered(up, down, kw, W, px0, px1);
+    const std::vector<float> sep =
+        buf || (up == 1 && down <= 2 && kw <= 5) ? separable_factors(kk, kh, kw) : std::vector<float>{};
     const std::string opts = "-DFIR_KH=" + std::to_string(kh) + " -DFIR_KW=" + std::to_string(kw) +
                              " -DFIR_UP=" + std::to_string(up) + " -DFIR_DOWN=" + std::to_string(down) +
-                             (sep.empty() ? "" : " -DFIR_SEP") + (fir_buffered(sep, down, W, px0, px1) ? " -DFIR_BUF -DFIR_BUF_N=256 -DFIR_BUF_OFF=16" : "");
+                             (sep.empty() ? "" : " -DFIR_SEP");
     const Tensor& taps = taps_on_device(kk);
-    launch(Runtime::get().kernel("resample", "fir_rows", opts), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk),
-           x.mem(), H, W, taps.mem(), px0, py0, OH, OW, y.mem(), sep.empty() ? taps.mem() : taps_on_device(sep).mem());
+    const size_t items = (size_t(rows) + chunk - 1) / chunk;
+    if (buf && !sep.empty())
+      launch(Runtime::get().kernel("fir_rows_buf_cpu", "fir_rows_buf", opts), {items}, {1}, rows, int(chunk), x.mem(), H,
+             W, px0, py0, OH, OW, y.mem(), taps_on_device(sep).mem());
+    else
+      launch(Runtime::get().kernel("resample", "fir_rows", opts), {items}, {1}, rows, int(chunk), x.mem(), H, W,
+             taps.mem(), px0, py0, OH, OW, y.mem(), sep.empty() ? taps.mem() : taps_on_device(sep).mem());
   } else {
     long total = long(y.numel());
     auto [global, local, chunk] = elementwise_launch(total);

@@ -189,7 +189,9 @@ std::vector<OpCase> table() {
                US{{1, 3, 3, 1}, 4, 1, 1, 1, 1, 3, 161}, US{{1, 3, 3, 1}, 1, 1, 1, 2, 2, 5, 97},
                US{{1, 2, 1}, 1, 1, 1, 1, 1, 3, 83}, US{{1, 4, 6, 4, 1}, 1, 1, 1, 2, 2, 3, 150},
                US{{1, 3, 3, 1}, 1, 1, 2, 1, 1, 3, 161}, US{{1, 3, 3, 1}, 1, 1, 2, 2, 2, 4, 130},  // ... down 2
-               US{{1, 4, 6, 4, 1}, 1, 1, 2, 2, 2, 3, 99}}) {
+               US{{1, 4, 6, 4, 1}, 1, 1, 2, 2, 2, 3, 99},
+               // up 2 on the private-row kernel: an odd row width, an odd left pad
+               US{{1, 3, 3, 1}, 4, 2, 1, 2, 1, 3, 65}, US{{1, 3, 3, 1}, 4, 2, 1, 1, 2, 3, 40}}) {
     auto k = blur_kernel(q.k1, q.gain);
     int kk = int(q.k1.size());
     std::string nm = "upfirdn2d_k" + std::to_string(kk) + "_up" + std::to_string(q.up) + "_down" +
