@@ -28,6 +28,7 @@
 #include "host/conv_raw.h"
 #include "host/ops.h"
 #include "host/gemm.h"
+#include "host/rng.h"
 #include "host/runtime.h"
 
 #ifdef SEMM_HAVE_BLAS
@@ -136,6 +137,17 @@ void report_stream(const std::string& name, double bytes, const std::function<vo
   std::printf("%-36s %9.1f %9s %8s   (GB/s; ref = buffer copy)\n", name.c_str(), bytes / t * 1e-9, rs, sp);
   std::printf("BENCH case=%s unit=GB/s ours=%.1f ref=%s speedup=%s\n", name.c_str(), bytes / t * 1e-9, rs, sp);
   std::fflush(stdout);
+}
+
+// the counter-based RNG's normal draws (G's noise inputs, D's augmentation): 4M floats written,
+// against a copy of 4M floats (bytes counted as for the copy: read + write)
+void bench_rng() {
+  if (!selected("rng_normal_4m")) return;
+  NoGrad ng;
+  Rng rng(3);
+  const int64_t n = int64_t(1) << 22;
+  Tensor y = rng.normal({n});
+  report_stream("rng_normal_4m", 2.0 * double(n) * sizeof(float), [&] { y = rng.normal({n}); });
 }
 
 // upfirdn2d with the 4x4 [1,3,3,1] blur at the SEMM shapes
@@ -504,6 +516,7 @@ int main(int argc, char** argv) {
   bench_fir("fir_blur_up2_c128_64", 4 * 128, 64, 2, 1, 2, 1);
   bench_fir("fir_blur_up2_c256_32", 4 * 256, 32, 2, 1, 2, 1);
   bench_fir("fir_blur_up2_c512_8", 4 * 512, 8, 2, 1, 2, 1);
+  bench_rng();
   bench_elementwise(32, 256);
   bench_elementwise(128, 64);
   bench_layout();

@@ -56,33 +56,36 @@ inline float draw(uint4 r, int lane, int normal, float a, float b) {
   return v * a + b;  // mean b, std a
 }
 
-// draw() for the four lanes of one block at once: the same operations lane by lane (vector
+// draw() for the lanes of several elements at once: the same operations lane by lane (vector
 // arithmetic is exact per lane and FP_CONTRACT is off), so the values are bit-identical.
-inline float4 ln_poly4(float4 u) {
-  int4 e = ((as_int4(u) >> 23) & 0xff) - 127;
-  float4 m = as_float4((as_uint4(u) & 0x007fffffu) | 0x3f800000u);
-  int4 big = m > 1.41421356f;  // -1 where true
-  m = select(m, m * 0.5f, big);
-  e = e - big;
-  float4 t = m - 1.0f;
-  float4 q = (float4)(6.740404066e-02f);
-  q = q * t + -1.172752454e-01f; q = q * t + 1.192401061e-01f; q = q * t + -1.239917956e-01f;
-  q = q * t + 1.421259101e-01f;  q = q * t + -1.666804389e-01f; q = q * t + 2.000257767e-01f;
-  q = q * t + -2.500002361e-01f; q = q * t + 3.333330155e-01f; q = q * t + -4.999999969e-01f;
-  q = q * t + 1.000000001e+00f;
-  return convert_float4(e) * 0.693147181f + t * q;
-}
-inline float4 cos2pi_poly4(float4 u) {
-  float4 r = select(u, 1.0f - u, u > 0.5f);
-  int4 flip = r > 0.25f;
-  r = select(r, 0.5f - r, flip);
-  float4 s = select((float4)(1.0f), (float4)(-1.0f), flip);
-  float4 z = r * r;
-  float4 p = (float4)(7.536663273e+00f);
-  p = p * z + -2.639496090e+01f; p = p * z + 6.024331271e+01f; p = p * z + -8.545678821e+01f;
-  p = p * z + 6.493939372e+01f;  p = p * z + -1.973920880e+01f; p = p * z + 1.0f;
-  return s * p;
-}
+#define RNG_POLYS(N)                                                                                        \
+  inline float##N ln_poly##N(float##N u) {                                                                  \
+    int##N e = ((as_int##N(u) >> 23) & 0xff) - 127;                                                         \
+    float##N m = as_float##N((as_uint##N(u) & 0x007fffffu) | 0x3f800000u);                                 \
+    int##N big = m > 1.41421356f; /* -1 where true */                                                       \
+    m = select(m, m * 0.5f, big);                                                                           \
+    e = e - big;                                                                                            \
+    float##N t = m - 1.0f;                                                                                  \
+    float##N q = (float##N)(6.740404066e-02f);                                                              \
+    q = q * t + -1.172752454e-01f; q = q * t + 1.192401061e-01f; q = q * t + -1.239917956e-01f;             \
+    q = q * t + 1.421259101e-01f;  q = q * t + -1.666804389e-01f; q = q * t + 2.000257767e-01f;             \
+    q = q * t + -2.500002361e-01f; q = q * t + 3.333330155e-01f; q = q * t + -4.999999969e-01f;             \
+    q = q * t + 1.000000001e+00f;                                                                           \
+    return convert_float##N(e) * 0.693147181f + t * q;                                                      \
+  }                                                                                                         \
+  inline float##N cos2pi_poly##N(float##N u) {                                                              \
+    float##N r = select(u, 1.0f - u, u > 0.5f);                                                             \
+    int##N flip = r > 0.25f;                                                                                \
+    r = select(r, 0.5f - r, flip);                                                                          \
+    float##N s = select((float##N)(1.0f), (float##N)(-1.0f), flip);                                         \
+    float##N z = r * r;                                                                                     \
+    float##N p = (float##N)(7.536663273e+00f);                                                              \
+    p = p * z + -2.639496090e+01f; p = p * z + 6.024331271e+01f; p = p * z + -8.545678821e+01f;             \
+    p = p * z + 6.493939372e+01f;  p = p * z + -1.973920880e+01f; p = p * z + 1.0f;                         \
+    return s * p;                                                                                           \
+  }
+RNG_POLYS(4)
+RNG_POLYS(8)
 inline float4 draw4(uint4 r, int normal, float a, float b) {
   if (!normal) return convert_float4(r >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
   uint4 w1 = (uint4)(r.x, r.x, r.z, r.z), w2 = (uint4)(r.y, r.y, r.w, r.w);
@@ -94,6 +97,48 @@ inline float4 draw4(uint4 r, int normal, float a, float b) {
   return v * a + b;
 }
 
+// Eight Philox blocks at once (block j's words are lane j of x, y, z, w): the same operations
+// per lane as philox(), for vector multiplies across the blocks.
+inline void philox8(uint8* x, uint8* y, uint8* z, uint8* w, uint2 k) {
+  uint8 cx = *x, cy = *y, cz = *z, cw = *w;
+  for (int r = 0; r < 10; ++r) {
+    uint8 lo0 = 0xD2511F53u * cx, hi0 = mul_hi((uint8)(0xD2511F53u), cx);
+    uint8 lo1 = 0xCD9E8D57u * cz, hi1 = mul_hi((uint8)(0xCD9E8D57u), cz);
+    cx = hi1 ^ cy ^ k.x, cy = lo1, cz = hi0 ^ cw ^ k.y, cw = lo0;
+    k += (uint2)(0x9E3779B9u, 0xBB67AE85u);
+  }
+  *x = cx, *y = cy, *z = cz, *w = cw;
+}
+// The 32 elements of blocks bk .. bk + 7 (element 4 j + l = lane l of block j) to y.
+inline void draw32(long bk, uint off_lo, uint off_hi, uint2 key, int normal, float a, float b, __global float* y) {
+  const long8 bj = (long8)(bk) + (long8)(0, 1, 2, 3, 4, 5, 6, 7);
+  uint8 X = convert_uint8(bj & 0xffffffffL), Y = convert_uint8(bj >> 32), Z = (uint8)(off_lo), W = (uint8)(off_hi);
+  philox8(&X, &Y, &Z, &W, key);
+  float8 l0, l1, l2, l3;  // lane l of each block
+  if (!normal) {
+    l0 = convert_float8(X >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
+    l1 = convert_float8(Y >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
+    l2 = convert_float8(Z >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
+    l3 = convert_float8(W >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
+  } else {  // lanes 0, 1: the pair (x, y), cosine and sine; lanes 2, 3: (z, w)
+    const float8 rx = sqrt(-2.0f * ln_poly8(convert_float8((X >> 8) + 1u) * (1.0f / 16777216.0f)));
+    const float8 rz = sqrt(-2.0f * ln_poly8(convert_float8((Z >> 8) + 1u) * (1.0f / 16777216.0f)));
+    const float8 uy = convert_float8(Y >> 8) * (1.0f / 16777216.0f), uw = convert_float8(W >> 8) * (1.0f / 16777216.0f);
+    l0 = (rx * cos2pi_poly8(uy)) * a + b;
+    l1 = (rx * cos2pi_poly8(select(uy - 0.25f, uy + 0.75f, uy < 0.25f))) * a + b;
+    l2 = (rz * cos2pi_poly8(uw)) * a + b;
+    l3 = (rz * cos2pi_poly8(select(uw - 0.25f, uw + 0.75f, uw < 0.25f))) * a + b;
+  }
+  const float16 p01 = __builtin_shufflevector(l0, l1, 0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15);
+  const float16 p23 = __builtin_shufflevector(l2, l3, 0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15);
+  vstore16(__builtin_shufflevector(p01, p23, 0, 1, 16, 17, 2, 3, 18, 19, 4, 5, 20, 21, 6, 7, 22, 23), 0, y);
+  vstore16(__builtin_shufflevector(p01, p23, 8, 9, 24, 25, 10, 11, 26, 27, 12, 13, 28, 29, 14, 15, 30, 31), 0, y + 16);
+}
+
+#define DRAW4_AT(i)                                                                                       \
+  vstore4(draw4(philox((uint4)((uint)((i) >> 2), (uint)((i) >> 34), off_lo, off_hi), key), normal, a, b), 0, \
+          y + (i));
+
 __kernel void rng_fill(long n, int chunk, uint seed_lo, uint seed_hi, uint off_lo, uint off_hi, int normal,
                        float a, float b, __global float* y) {
   long i0 = (long)get_global_id(0) * chunk;
@@ -104,10 +149,11 @@ __kernel void rng_fill(long n, int chunk, uint seed_lo, uint seed_hi, uint off_l
   long i = i0;
   for (; i < i1; ++i) {  // scalar until block-aligned, then whole blocks, then scalar again
     if ((i & 3) == 0 && i + 4 <= i1) {
-      for (; i + 4 <= i1; i += 4) {  // one Philox call and one vector draw per 4 elements
-        long bk = i >> 2;
-        vstore4(draw4(philox((uint4)((uint)bk, (uint)(bk >> 32), off_lo, off_hi), key), normal, a, b), 0, y + i);
-      }
+      // one Philox call and one vector draw per 4 elements up to a multiple of 32, then 8 blocks
+      // at a time, then the last whole blocks
+      for (; (i & 31) && i + 4 <= i1; i += 4) DRAW4_AT(i)
+      for (; i + 32 <= i1; i += 32) draw32(i >> 2, off_lo, off_hi, key, normal, a, b, y + i);
+      for (; i + 4 <= i1; i += 4) DRAW4_AT(i)
       if (i == i1) break;
     }
     if ((i >> 2) != blk) {

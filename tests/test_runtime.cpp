@@ -137,7 +137,9 @@ TEST_CASE("RNG: device draws equal the host mirror bit for bit, and look right")
     CHECK(same == dev.size());
     CHECK(rng.offset() == 8);
   }
-  for (int64_t n : {int64_t(5), int64_t(4099), int64_t(200003)}) {  // every head / block / tail split of the chunks
+  // every head / block / tail split of the chunks (300007: chunks of 4688 floats, so a chunk can
+  // start off a 32-float boundary)
+  for (int64_t n : {int64_t(5), int64_t(4099), int64_t(200003), int64_t(300007)}) {
     Rng big(77, 3);
     auto dev = big.normal({n}).to_host();
     CHECK(dev == rng_host(77, 3, size_t(n), true, 1.f, 0.f));
