@@ -181,6 +181,7 @@ void bench_elementwise(int C, int H) {
   if (selected("ew_bias_lrelu" + sh))
     report_stream("ew_bias_lrelu" + sh, 2 * n, [&] { y = ops::bias_lrelu(a, bias, 0.2f, std::sqrt(2.f)); });
   if (selected("ew_scale" + sh)) report_stream("ew_scale" + sh, 2 * n, [&] { y = ops::scale(a, 0.5f); });
+  if (selected("ew_abs" + sh)) report_stream("ew_abs" + sh, 2 * n, [&] { y = ops::abs(a); });
   if (selected("ew_narrow_c" + sh))
     report_stream("ew_narrow_c" + sh, n, [&] { y = ops::narrow(a, 1, 1, C / 2); });
   if (selected("ew_bilinear2x" + sh)) report_stream("ew_bilinear2x" + sh, 5 * n, [&] { y = ops::upsample_bilinear2x(a); });

@@ -32,6 +32,11 @@ __kernel void unary(int op, long n, int chunk, __global const float* x, __global
     case U_FILL: for (long i = i0; i < i1; ++i) y[i] = a; break;
     case U_SQUARE: for (long i = i0; i < i1; ++i) y[i] = x[i] * x[i]; break;
     case U_CLAMP: for (long i = i0; i < i1; ++i) y[i] = fmin(fmax(x[i], a), b); break;
+    case U_ABS: for (long i = i0; i < i1; ++i) y[i] = fabs(x[i]); break;  // L1 losses and their gradient
+    case U_SIGN: for (long i = i0; i < i1; ++i) y[i] = x[i] > 0.f ? 1.f : (x[i] < 0.f ? -1.f : 0.f); break;
+    case U_INRANGE: for (long i = i0; i < i1; ++i) y[i] = (x[i] >= a && x[i] <= b) ? 1.f : 0.f; break;
+    case U_SQRT: for (long i = i0; i < i1; ++i) y[i] = sqrt(x[i]); break;
+    case U_RSQRT: for (long i = i0; i < i1; ++i) y[i] = 1.0f / sqrt(x[i]); break;
     default: for (long i = i0; i < i1; ++i) y[i] = unary_op(op, x[i], a, b);
   }
 }
