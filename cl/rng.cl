@@ -115,19 +115,15 @@ inline void draw32(long bk, uint off_lo, uint off_hi, uint2 key, int normal, flo
   uint8 X = convert_uint8(bj & 0xffffffffL), Y = convert_uint8(bj >> 32), Z = (uint8)(off_lo), W = (uint8)(off_hi);
   philox8(&X, &Y, &Z, &W, key);
   float8 l0, l1, l2, l3;  // lane l of each block
+#define U24_8(w) (convert_float8((w) >> 8) * (1.0f / 16777216.0f))                   // [0, 1)
+#define R8(w) sqrt(-2.0f * ln_poly8(convert_float8(((w) >> 8) + 1u) * (1.0f / 16777216.0f)))  // u1 in (0, 1]
+#define SIN_U(u) select((u)-0.25f, (u) + 0.75f, (u) < 0.25f)  // sin(2 pi u) = cos(2 pi (u - 1/4))
   if (!normal) {
-    l0 = convert_float8(X >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
-    l1 = convert_float8(Y >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
-    l2 = convert_float8(Z >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
-    l3 = convert_float8(W >> 8) * (1.0f / 16777216.0f) * (b - a) + a;
+    l0 = U24_8(X) * (b - a) + a, l1 = U24_8(Y) * (b - a) + a, l2 = U24_8(Z) * (b - a) + a, l3 = U24_8(W) * (b - a) + a;
   } else {  // lanes 0, 1: the pair (x, y), cosine and sine; lanes 2, 3: (z, w)
-    const float8 rx = sqrt(-2.0f * ln_poly8(convert_float8((X >> 8) + 1u) * (1.0f / 16777216.0f)));
-    const float8 rz = sqrt(-2.0f * ln_poly8(convert_float8((Z >> 8) + 1u) * (1.0f / 16777216.0f)));
-    const float8 uy = convert_float8(Y >> 8) * (1.0f / 16777216.0f), uw = convert_float8(W >> 8) * (1.0f / 16777216.0f);
-    l0 = (rx * cos2pi_poly8(uy)) * a + b;
-    l1 = (rx * cos2pi_poly8(select(uy - 0.25f, uy + 0.75f, uy < 0.25f))) * a + b;
-    l2 = (rz * cos2pi_poly8(uw)) * a + b;
-    l3 = (rz * cos2pi_poly8(select(uw - 0.25f, uw + 0.75f, uw < 0.25f))) * a + b;
+    const float8 rx = R8(X), rz = R8(Z), uy = U24_8(Y), uw = U24_8(W);
+    l0 = (rx * cos2pi_poly8(uy)) * a + b, l1 = (rx * cos2pi_poly8(SIN_U(uy))) * a + b;
+    l2 = (rz * cos2pi_poly8(uw)) * a + b, l3 = (rz * cos2pi_poly8(SIN_U(uw))) * a + b;
   }
   const float16 p01 = __builtin_shufflevector(l0, l1, 0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15);
   const float16 p23 = __builtin_shufflevector(l2, l3, 0, 8, 1, 9, 2, 10, 3, 11, 4, 12, 5, 13, 6, 14, 7, 15);
