@@ -145,6 +145,74 @@ void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __gl
   }
 }
 
+// Small images (-DNT = OH x W / RP tiles, a whole output plane per work-item): work-item (ob, n)
+// runs the in channels in chunks of CIB, each chunk over every tile, the tiles' accumulators kept
+// in private memory between chunks. The chunk's weights (CIB x 9 x 16VN floats) stay in L1
+// across the tiles, where conv3x3_oc streams a block's whole weights (INC x 9 x 16VN) per tile.
+// Each lane sums the same products in the same order as conv3x3_oc, so the results are equal.
+#ifdef NT
+#ifndef CIB
+#define CIB 8
+#endif
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void conv3x3_oc_img(int INC, int OUTC, int H, int XS, __global const float* xp, __global const float* wp,
+                    __global float* y) {
+  const int ob = get_global_id(0), n = get_global_id(1);
+  float16 accs[NT][RP][VN];
+  for (int c0 = 0; c0 < INC; c0 += CIB) {
+    const int c1 = min(INC, c0 + CIB);
+    for (int tile = 0; tile < NT; ++tile) {
+      const int p0 = tile * RP, oy0 = p0 / W, ox0 = p0 - oy0 * W;
+      __global const float* xs = xp + ((long)n * INC + c0) * XS + S * (oy0 * SW + ox0);
+      __global const float* wq = wp + ((long)ob * INC + c0) * 9 * OBW;
+      float16 acc[RP][VN];
+#pragma unroll
+      for (int r = 0; r < RP; ++r)
+#pragma unroll
+        for (int v = 0; v < VN; ++v) acc[r][v] = c0 == 0 ? (float16)(0.f) : accs[tile][r][v];
+      for (int ci = c0; ci < c1; ++ci) {
+#pragma unroll
+        for (int ky = 0; ky < 3; ++ky)
+#pragma unroll
+          for (int kx = 0; kx < 3; ++kx) {
+            float16 wv[VN];
+#pragma unroll
+            for (int v = 0; v < VN; ++v) wv[v] = vload16(v, wq + (ky * 3 + kx) * OBW);
+#pragma unroll
+            for (int r = 0; r < RP; ++r) {
+              const float16 xb = (float16)(xs[POFF(r) + ky * SW + kx]);
+#pragma unroll
+              for (int v = 0; v < VN; ++v) acc[r][v] = fma(xb, wv[v], acc[r][v]);
+            }
+          }
+        xs += XS;
+        wq += 9 * OBW;
+      }
+#pragma unroll
+      for (int r = 0; r < RP; ++r)
+#pragma unroll
+        for (int v = 0; v < VN; ++v) accs[tile][r][v] = acc[r][v];
+    }
+  }
+  __global float* yn = y + (long)n * OUTC * H * W;
+  for (int tile = 0; tile < NT; ++tile) {
+#pragma unroll
+    for (int v = 0; v < VN; ++v) {
+      float t[RP][16];
+#pragma unroll
+      for (int r = 0; r < RP; ++r) vstore16(accs[tile][r][v], 0, t[r]);
+      for (int j = 0; j < 16; ++j) {
+        const int oc = ob * OBW + 16 * v + j;
+        if (oc >= OUTC) break;
+        __global float* yo = yn + (long)oc * H * W + tile * RP;
+#pragma unroll
+        for (int r = 0; r < RP; ++r) yo[r] = t[r][j];
+      }
+    }
+  }
+}
+#endif
+
 // Input gradient of a stride-2, pad-0 3x3 convolution (the transposed convolution; G's
 // upsampling layers run the same), out channels in the lanes: gx[n][c][iy][ix] = sum over o and
 // the taps with iy = 2 oy + ky, ix = 2 ox + kx of w[o][c][ky][kx] gy[n][o][oy][ox]. A row iy

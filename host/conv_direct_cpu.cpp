@@ -1,7 +1,6 @@
 // CPU-shaped direct 3x3 convolutions, stride 1 (zero pad 1 or 0) and stride 2 for the forward and
-// weight gradient (kernels: cl/conv_direct_cpu.cl; builds -DRO -DVN and -DS2, work-group size 1),
-// Winograd F(2x2, 3x3) for the larger stride-1 layers (cl/conv_wino_cpu.cl), and an
-// out-channel-vectorised kernel for small stride-1 images and stride 2 (cl/conv_ocvec_cpu.cl).
+// weight gradient (cl/conv_direct_cpu.cl; -DRO -DVN and -DS2, work-group size 1), Winograd for the
+// larger stride-1 layers, out channels in the lanes for small images and stride 2 (cl/conv_ocvec_cpu.cl).
 // Every other case returns false and the caller falls back to im2col + GEMM. Nothing here waits:
 // scratch buffers stay referenced until their kernels are enqueued (the queue is in order).
 #include <algorithm>
@@ -66,12 +65,11 @@ constexpr int kPackMaxInC = 32;                // stride-1 forward: packed weigh
 constexpr long kPackMinPixels = 4096;          // ... and from this many output pixels (N x H x W)
 constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in channels x segments per work-item
 // Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) for stride-1 forward / backward data from
-// Shape::wino_min_c in channels and kWinoMinTW tile columns (W >= 32). At 16 floats, measured
-// against the direct kernel (batch 4, effective GFLOP/s): c128 64^2 311-359 vs 185-273, c128
-// 32^2 334-383 vs 162-185, c64 128^2 234 vs 218;
-// c32 256^2 157-191 vs 222 (too little work per transformed tile), 4x4 images 29 vs 92 (lanes).
-// Blocks of 6 out channels x 4 vectors of tiles beat 12 x 2 at batch 18 (alternating runs: c128
-// 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 were in between.
+// Shape::wino_min_c in channels and kWinoMinTW tile columns (W >= 32). At 16 floats against the
+// direct kernel (batch 4, effective GFLOP/s): c128 64^2 311-359 vs 185-273, c128 32^2 334-383 vs
+// 162-185, c64 128^2 234 vs 218; c32 256^2 157-191 vs 222 (too little work per transformed
+// tile), 4x4 images 29 vs 92 (lanes). 6 out channels x 4 tile vectors beat 12 x 2 at batch 18
+// (c128 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 in between.
 constexpr int kWinoMinTW = 16;
 // F(4x4, 3x3) (cl/conv_wino4_cpu.cl) where the sizes are multiples of 4 and W >= 32; F(2x2) or
 // the direct kernels otherwise. In-run alternation at 8 floats (best of 9, one run), F(4x4) speed
@@ -83,8 +81,7 @@ constexpr int kWinoMinTW = 16;
 // test_editing_commands' bit-for-bit check that a reconstruction is frame 0 of an interpolation.
 constexpr int kWino4MinW = 32;
 // ... and over Shape::wino_min_pixels output pixels (N x H x W): below it (16 floats) the weight
-// transform and the few jobs cost more than the saved products (batch 1: c128 32^2 186 vs 254,
-// c256 32^2 187 vs 268)
+// transform and the few jobs cost more than they save (batch 1: c128 32^2 186 vs 254, c256 32^2 187 vs 268)
 // Weight gradient by Winograd: transformed input and output gradient of this many bytes per
 // chunk of images (the 16 GEMMs accumulate over chunks).
 constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
@@ -217,11 +214,10 @@ BufferPtr bordered(int planes, int SH, int SW, int off, int OH, int OW, cl_mem s
 
 // Whether conv3x3_bordered reads a stride-1 input (C planes of SH x SW) in place (rows_pad):
 // whole row segments (W a multiple of Shape::seg()), so every read stays inside its row (kernel
-// conv3x3_rows), and planes whose stride spreads them over the L2 sets. A work-item reads
-// the same rows of all C planes; at a stride of 128 KiB (2 MiB L2 / 16 ways) or a multiple they
-// all fall in one set and miss: c32 256^2 batch 4 in place 215 vs 232 GFLOP/s from the copy,
-// while c128 32^2 (4 KiB planes) gains 262 -> 307 (forward) and 254 -> 292 (backward data).
-// (At most 8 planes per set position: c128 64^2 has 16 and stays with the copy.)
+// conv3x3_rows), and planes whose stride spreads them over the L2 sets. A work-item reads the
+// same rows of all C planes; at a stride of 128 KiB (2 MiB L2 / 16 ways) or a multiple they all
+// fall in one set and miss: c32 256^2 batch 4 in place 215 vs 232 GFLOP/s from the copy, c128
+// 32^2 (4 KiB planes) 262 -> 307 (fwd), 254 -> 292 (bwd data). At most 8 planes per set position.
 constexpr size_t kL2SetPeriod = size_t(128) << 10;
 bool rows_in_place(int C, int SH, int SW, int W) {
   const Shape& sh = shape();
@@ -231,25 +227,24 @@ bool rows_in_place(int C, int SH, int SW, int W) {
 }
 
 // Out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of Shape::oc_rp pixels x 16*oc_vn out
-// channels, for stride-1 forward / backward data on images of at most kOcMaxW wide (the direct
-// kernel's flattened 16-pixel vectors leave a third of the lanes idle at 8 x 8) or with at most
-// kOcMaxInC in channels (where it beats the direct kernel), from kOcMinPixels output pixels
-// (N x H x W): below that the weight packing costs more than it saves; and for every stride-2
-// forward with pad 0, reading x in place instead of its phase split. GFLOP/s against the direct
-// kernel (2 alternations, the stride-1 rows with Winograd off):
-//   forward   c512 8^2 batch 4 192-196 -> 256-264, c256 16^2 batch 4 245-252 -> 276-285, batch 1
-//             even; c32 256^2 207-232 -> 238-248 (batch 1), 196-208 -> 236-238 (batch 4);
-//             c128 64^2 and 32^2 slower (270-306 -> 201-282), so they stay direct (or Winograd);
-//   bwd data  c512 8^2 148-155 -> 239-242 (batch 4), 123-132 -> 142-160 (batch 1), c256 16^2
-//             228 -> 267-273 (batch 4), c512 4^2 batch 4 85-101 -> 110-116, c32 256^2 203-212 ->
-//             232-250 (batch 1), 200-213 -> 223-234 (batch 4);
+// channels: stride-1 forward / backward data on images at most kOcMaxW wide (the direct kernel's
+// 16-pixel vectors leave a third of the lanes idle at 8 x 8) or with at most kOcMaxInC in
+// channels, from kOcMinPixels output pixels (N x H x W; below, the weight packing costs more
+// than it saves); every stride-2 forward with pad 0 (x in place, not its phase split). GFLOP/s
+// against the direct kernel (2 alternations, stride 1 with Winograd off), batch 4 unless noted:
+//   fwd       c512 8^2 192-196 -> 256-264, c256 16^2 245-252 -> 276-285 (batch 1 even), c32 256^2
+//             196-208 -> 236-238 (batch 1 207-232 -> 238-248); c128 64^2 and 32^2 slower
+//             (270-306 -> 201-282): direct or Winograd; c512 4^2 batch 1 120 -> 57-78: direct;
+//   bwd data  c512 8^2 148-155 -> 239-242 (batch 1 123-132 -> 142-160), c256 16^2 228 ->
+//             267-273, c512 4^2 85-101 -> 110-116, c32 256^2 200-213 -> 223-234;
 //   stride 2  c32 -> 64 257^2 140 -> 234-242, c64 -> 128 129^2 186-200 -> 277-300, c128 -> 256
-//             65^2 213-223 -> 278-281, c512 17^2 156 -> 239-253, c256 -> 512 33^2 210 -> 260-276
-//             (all batch 4);
-//   c512 4^2 batch 1 (16 pixels) forward 120 -> 57-78, so it stays direct. 8 x 48 tiles (VN 3)
-//   were slower (c512 8^2: 57 vs 43 ms for the same launches). Training (bench_train, 3
-//   alternations with SEMM_CONV_OC=0): 7.29-7.46 vs 7.67-7.92 s per iteration.
-constexpr int kOcMaxW = 16, kOcMaxInC = 64;
+//             65^2 213-223 -> 278-281, c512 17^2 156 -> 239-253, c256 -> 512 33^2 210 -> 260-276.
+// 8 x 48 tiles (VN 3) were slower (c512 8^2: 57 vs 43 ms). Training (3 alternations with SEMM_CONV_OC=0):
+// 7.29-7.46 vs 7.67-7.92 s per iteration. Stride-1 planes of kOcImgMinPixels to kOcImgMaxPixels at 8
+// floats: conv3x3_oc_img (in-channel chunks over all tiles, the same sums; in-run alternation, speed
+// ratios: c512 8^2 fwd batch 2 / 4 / 18 1.07 / 1.14-1.17 / 1.18, bwd data batch 1 / 4 1.11 / 1.14, c128
+// 8^2 1.07; not taken: c512 4^2 0.98-1.09, c256 16^2 0.94-1.01, stride 2 to 8^2 0.89-0.94).
+constexpr int kOcMaxW = 16, kOcMaxInC = 64, kOcImgMinPixels = 17, kOcImgMaxPixels = 64;
 // Stride-2 input prefetch, 16 columns (two tiles) ahead. In-run alternation against none, 8-float
 // tiles (2-core Zen 3), speed ratios over 5 runs, batch 4: c32 -> 64 from 257^2 1.17-1.37, c64 ->
 // 128 from 129^2 1.09-1.16, c128 -> 256 from 65^2 1.03-1.09, from 33^2 1.00-1.02 (so not below
@@ -298,6 +293,11 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
          {1, 1}, INC, OUTC, flip, w, wpk->mem());
   tag_conv(N, INC, OUTC, OH, OW, flip == 1 ? " bwd_data" : stride == 2 ? " s2" : "");
+  if (stride == 1 && rt.simd() == 8 && OH * OW >= kOcImgMinPixels && OH * OW <= kOcImgMaxPixels) {
+    launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc_img", opts + " -DNT=" + std::to_string(OH * OW / sh.oc_rp)),
+           {size_t(OB), size_t(N)}, {1, 1}, INC, OUTC, OH, XS, xp, wpk->mem(), out);
+    return;
+  }
   launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts + pfx), {size_t(OH) * OW / sh.oc_rp, size_t(OB), size_t(N)},
          {1, 1, 1}, INC, OUTC, OH, XS, xp, wpk->mem(), out);
 }

@@ -420,9 +420,10 @@ std::vector<ConvCase> conv_cases() {
       {1, 4, 6, 5, 98, 0}, {2, 17, 3, 3, 34, 0},
       // small images vectorised along out channels (conv3x3_oc; every case in mode 2 below):
       // 16 x 16 transposes of the weights (in channels a multiple of 16) or one at a time,
-      // a partial block of out channels, tiles of two rows (W = 4), pad 0
+      // a partial block of out channels, tiles of two rows (W = 4), pad 0; 8 x 8 planes
+      // (conv3x3_oc_img at 8 floats: in-channel chunks of 8, a partial last one)
       {2, 16, 40, 8, 8},   {1, 33, 17, 16, 16}, {3, 5, 64, 4, 4}, {1, 48, 32, 2, 8}, {2, 7, 9, 10, 10, 0},
-      {1, 64, 64, 8, 8},
+      {1, 64, 64, 8, 8},   {3, 17, 20, 8, 8},   {2, 20, 17, 4, 16},
       // ... and at stride 2 with pad 0, x read in place (and the input gradient, gy bordered; by
       // default up to 64 in channels)
       {2, 64, 40, 17, 17, 0, 2}, {1, 64, 32, 9, 9, 0, 2}, {1, 70, 33, 33, 65, 0, 2},
