@@ -35,6 +35,19 @@
 // input offset of pixel r of a tile (relative to the tile's first pixel)
 #define POFF(r) (RP <= W ? S * (r) : ((r) / W) * S * SW + S * ((r) % W))
 
+// acc[r][v] += the 9 taps of one in channel: weights wq[t][16VN], inputs xs (a macro: PoCL keeps
+// arrays passed to a function in memory)
+#define OC_TAPS(acc, xs, wq)                                                          \
+  _Pragma("unroll") for (int ky = 0; ky < 3; ++ky)                                    \
+  _Pragma("unroll") for (int kx = 0; kx < 3; ++kx) {                                  \
+    float16 wv[VN];                                                                   \
+    _Pragma("unroll") for (int v = 0; v < VN; ++v) wv[v] = vload16(v, (wq) + (ky * 3 + kx) * OBW); \
+    _Pragma("unroll") for (int r = 0; r < RP; ++r) {                                  \
+      const float16 xb = (float16)((xs)[POFF(r) + ky * SW + kx]);                     \
+      _Pragma("unroll") for (int v = 0; v < VN; ++v) acc[r][v] = fma(xb, wv[v], acc[r][v]); \
+    }                                                                                 \
+  }
+
 // r[i] (16 rows) -> r[i] = column i, by four rounds of zipping row i with row i + 8 (clang's
 // __builtin_shufflevector: PoCL's shuffle2 with constant masks adds blends, see cl/wino_gemm_cpu.cl).
 inline void transpose16(float16* r) {
@@ -111,20 +124,7 @@ void conv3x3_oc(int INC, int OUTC, int H, int XS, __global const float* xp, __gl
 #pragma unroll
     for (int ky = 0; ky < 3; ++ky) __builtin_prefetch(xs + ky * SW + PFX, 0, 3);
 #endif
-#pragma unroll
-    for (int ky = 0; ky < 3; ++ky)
-#pragma unroll
-      for (int kx = 0; kx < 3; ++kx) {
-        float16 wv[VN];
-#pragma unroll
-        for (int v = 0; v < VN; ++v) wv[v] = vload16(v, wq + (ky * 3 + kx) * OBW);
-#pragma unroll
-        for (int r = 0; r < RP; ++r) {
-          const float16 xb = (float16)(xs[POFF(r) + ky * SW + kx]);
-#pragma unroll
-          for (int v = 0; v < VN; ++v) acc[r][v] = fma(xb, wv[v], acc[r][v]);
-        }
-      }
+    OC_TAPS(acc, xs, wq)
     xs += XS;
     wq += 9 * OBW;
   }
@@ -171,20 +171,7 @@ void conv3x3_oc_img(int INC, int OUTC, int H, int XS, __global const float* xp, 
 #pragma unroll
         for (int v = 0; v < VN; ++v) acc[r][v] = c0 == 0 ? (float16)(0.f) : accs[tile][r][v];
       for (int ci = c0; ci < c1; ++ci) {
-#pragma unroll
-        for (int ky = 0; ky < 3; ++ky)
-#pragma unroll
-          for (int kx = 0; kx < 3; ++kx) {
-            float16 wv[VN];
-#pragma unroll
-            for (int v = 0; v < VN; ++v) wv[v] = vload16(v, wq + (ky * 3 + kx) * OBW);
-#pragma unroll
-            for (int r = 0; r < RP; ++r) {
-              const float16 xb = (float16)(xs[POFF(r) + ky * SW + kx]);
-#pragma unroll
-              for (int v = 0; v < VN; ++v) acc[r][v] = fma(xb, wv[v], acc[r][v]);
-            }
-          }
+        OC_TAPS(acc, xs, wq)
         xs += XS;
         wq += 9 * OBW;
       }
