@@ -107,3 +107,33 @@ void reduce_sum_cols(long P, long R, int N, int C, int S, int rn, int rc, int oC
   const long obase = row * S + s0;
   for (int j = 0; j < 16 && s0 + j < S; ++j) out[(obase + j) * P + p] = t[j];
 }
+
+// Leaky-ReLU backward fused with its per-plane sums (the bias gradient's first step): for planes
+// p of S floats, gp = g * (y > 0 ? a : b) (as binary_planes' B_LRELU_GRAD) and ps[p] = the sum of
+// gp over the plane, in 16 Kahan lanes as reduce_sum_runs.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void lrelu_grad_plane_sums(long planes, int chunk, int S, __global const float* g, __global const float* y, float a,
+                           float b, __global float* gp, __global float* ps) {
+  const long p0 = (long)get_global_id(0) * chunk, p1 = min(p0 + chunk, planes);
+  for (long p = p0; p < p1; ++p) {
+    __global const float* gs = g + p * S;
+    __global const float* ys = y + p * S;
+    __global float* os = gp + p * S;
+    float16 sum = (float16)(0.f), comp = (float16)(0.f);
+    float ts = 0.f, tc = 0.f;
+    int s = 0;
+    for (; s + 16 <= S; s += 16) {
+      const float16 o = vload16(0, gs + s) * select((float16)(b), (float16)(a), vload16(0, ys + s) > 0.f);
+      vstore16(o, 0, os + s);
+      KAHAN16(sum, comp, o);
+    }
+    for (; s < S; ++s) {
+      const float o = gs[s] * (ys[s] > 0.f ? a : b);
+      os[s] = o;
+      const float v = o - tc, t = ts + v;
+      tc = (t - ts) - v;
+      ts = t;
+    }
+    ps[p] = lanes_total(sum, ts);
+  }
+}

@@ -2,6 +2,7 @@
 // tape; backward rules are written with these same ops, so gradients are differentiable again.
 #pragma once
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "host/autograd.h"
@@ -43,6 +44,9 @@ Tensor mean_all(const Tensor& x);  // shape {1}
 Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope = 0.2f, float gain = 1.4142135623730951f);
 // gy * (y > 0 ? gain : slope * gain): the leaky-ReLU backward, linear in gy (y is a constant).
 Tensor lrelu_backward(const Tensor& gy, const Tensor& y, float slope, float gain);
+// ... and its sums over each (n, c) plane, shape (N, C, 1, ...), from one pass (CPU flavour; the
+// bias gradient of bias_lrelu)
+std::pair<Tensor, Tensor> lrelu_backward_plane_sums(const Tensor& gy, const Tensor& y, float slope, float gain);
 // x * rsqrt(sum over axis 1 of x^2 + eps)  (SEMM's util.normalize)
 Tensor normalize_channels(const Tensor& x, float eps = 1e-8f);
 

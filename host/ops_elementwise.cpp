@@ -365,15 +365,37 @@ Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope, float gain) 
   Shape bshape = bias.defined() ? bias.shape() : Shape{};
   Shape xshape = x.shape();
   return record(y, "bias_lrelu", {x, bias}, [yc, slope, gain, bshape, xshape](const Tensor& g, const std::vector<bool>& need) {
-    Tensor gx = lrelu_backward(g, yc, slope, gain);
-    Tensor gb;
-    if (need[1]) {
-      Shape per_c(xshape.size(), 1);
-      per_c[1] = xshape[1];
-      gb = reshape(sum_to(gx, per_c), bshape);
+    Shape per_c(xshape.size(), 1);
+    per_c[1] = xshape[1];
+    if (need[1] && Runtime::get().flavor() == KernelFlavor::Cpu && ncs(xshape).s >= 64) {
+      // the mask multiply and the per-plane sums of the bias gradient in one pass
+      auto [gx, ps] = lrelu_backward_plane_sums(g, yc, slope, gain);
+      return std::vector<Tensor>{gx, reshape(sum_to(ps, per_c), bshape)};
     }
-    return std::vector<Tensor>{gx, gb};
+    Tensor gx = lrelu_backward(g, yc, slope, gain);
+    return std::vector<Tensor>{gx, need[1] ? reshape(sum_to(gx, per_c), bshape) : Tensor()};
   });
+}
+
+// lrelu_backward(gy, y) of an (N, C, S...) tensor and its sums over each (n, c) plane, (N, C, 1...),
+// in one pass (CPU flavour), each recorded as the op it stands for (lrelu_backward; sum_to)
+std::pair<Tensor, Tensor> lrelu_backward_plane_sums(const Tensor& gy, const Tensor& y, float slope, float gain) {
+  NCS v = ncs(gy.shape());
+  Shape ps_shape(gy.shape().size(), 1);
+  ps_shape[0] = gy.shape()[0], ps_shape[1] = gy.shape()[1];
+  Tensor out = Tensor::empty(gy.shape()), ps = Tensor::empty(ps_shape);
+  const long planes = long(v.n * v.c);
+  const long chunk = std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + v.s - 1) / v.s));
+  launch(Runtime::get().kernel("reduce", "lrelu_grad_plane_sums"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
+         int(chunk), int(v.s), gy.mem(), y.mem(), gain, slope * gain, out.mem(), ps.mem());
+  out = record(out, "lrelu_backward", {gy}, [y, slope, gain](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{lrelu_backward(g, y, slope, gain)};
+  });
+  Shape xs = gy.shape();
+  ps = record(ps, "sum_to", {out}, [xs](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{broadcast_to(g, xs)};
+  });
+  return {out, ps};
 }
 
 Tensor lrelu_backward(const Tensor& gy, const Tensor& y, float slope, float gain) {

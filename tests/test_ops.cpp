@@ -95,6 +95,24 @@ std::vector<OpCase> table() {
             [](const RV& x) { return R::bias_lrelu(x[0], &x[1], 0.2, kSqrt2); }, {Gen::AwayFromZero, Gen::Normal}};
   bl.gen = {Gen::AwayFromZero, Gen::Normal};
   t.push_back(bl);
+  // planes of >= 64 (81 = 5 vectors + 1): the CPU backward's mask multiply fused with the bias
+  // gradient's per-plane sums (lrelu_backward_plane_sums), also under create_graph. Squared, so
+  // the incoming gradient depends on the bias; the bias scaled by 0.1 keeps x + b off the kink.
+  OpCase blp{"bias_lrelu_planes_sq", {{2, 3, 9, 9}, {3}},
+             [](const V& x) {
+               Tensor y = ops::bias_lrelu(x[0], ops::scale(x[1], 0.1f));
+               return ops::mul(y, y);
+             },
+             [](const RV& x) {
+               R::T b = x[1];
+               for (auto& v : b.v) v *= 0.1;
+               R::T y = R::bias_lrelu(x[0], &b, 0.2, kSqrt2);
+               for (auto& v : y.v) v *= v;
+               return y;
+             },
+             {Gen::AwayFromZero, Gen::Normal}};
+  blp.second_order = true, blp.so_x = 0, blp.so_w = 1;
+  t.push_back(blp);
   OpCase bl2{"bias_lrelu_2d_nobias", {{3, 17}},
              [](const V& x) { return ops::bias_lrelu(x[0], Tensor()); },
              [](const RV& x) { return R::bias_lrelu(x[0], nullptr, 0.2, kSqrt2); }, {Gen::AwayFromZero}};
