@@ -286,6 +286,17 @@ static void reduce_raw(const Tensor& x, const Tensor& out) {
   launch(k, {round_up(size_t(O), local)}, {local}, O, 1L, P, int(O), int(P), 1, 0, 1, 0, 1, 1, part.mem(), out.mem());
 }
 
+// The backward rules of sum_to (broadcast back to the input's shape) and lrelu_backward (itself:
+// linear in its gradient), shared by the ops that record results as those ops.
+static BackwardFn sum_to_rule(const Shape& xs) {
+  return [xs](const Tensor& g, const std::vector<bool>&) { return std::vector<Tensor>{broadcast_to(g, xs)}; };
+}
+static BackwardFn lrelu_backward_rule(const Tensor& y, float slope, float gain) {
+  return [y, slope, gain](const Tensor& g, const std::vector<bool>&) {
+    return std::vector<Tensor>{lrelu_backward(g, y, slope, gain)};
+  };
+}
+
 Tensor sum_to(const Tensor& x, const Shape& shape) {
   if (x.shape() == shape) return x;
   Shape full = shape;
@@ -298,9 +309,7 @@ Tensor sum_to(const Tensor& x, const Shape& shape) {
   Tensor out = Tensor::empty(full);
   reduce_raw(x, out);
   Shape xs = x.shape();
-  Tensor r = record(out, "sum_to", {x}, [xs](const Tensor& g, const std::vector<bool>&) {
-    return std::vector<Tensor>{broadcast_to(g, xs)};
-  });
+  Tensor r = record(out, "sum_to", {x}, sum_to_rule(xs));
   return full == shape ? r : reshape(r, shape);
 }
 
@@ -388,22 +397,16 @@ std::pair<Tensor, Tensor> lrelu_backward_plane_sums(const Tensor& gy, const Tens
   const long chunk = std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + v.s - 1) / v.s));
   launch(Runtime::get().kernel("reduce", "lrelu_grad_plane_sums"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
          int(chunk), int(v.s), gy.mem(), y.mem(), gain, slope * gain, out.mem(), ps.mem());
-  out = record(out, "lrelu_backward", {gy}, [y, slope, gain](const Tensor& g, const std::vector<bool>&) {
-    return std::vector<Tensor>{lrelu_backward(g, y, slope, gain)};
-  });
+  out = record(out, "lrelu_backward", {gy}, lrelu_backward_rule(y, slope, gain));
   Shape xs = gy.shape();
-  ps = record(ps, "sum_to", {out}, [xs](const Tensor& g, const std::vector<bool>&) {
-    return std::vector<Tensor>{broadcast_to(g, xs)};
-  });
+  ps = record(ps, "sum_to", {out}, sum_to_rule(xs));
   return {out, ps};
 }
 
 Tensor lrelu_backward(const Tensor& gy, const Tensor& y, float slope, float gain) {
   Tensor out = Tensor::empty(gy.shape());
   binary_raw(B_LRELU_GRAD, gy, y, out, gain, slope * gain);
-  return record(out, "lrelu_backward", {gy}, [y, slope, gain](const Tensor& g, const std::vector<bool>&) {
-    return std::vector<Tensor>{lrelu_backward(g, y, slope, gain)};
-  });
+  return record(out, "lrelu_backward", {gy}, lrelu_backward_rule(y, slope, gain));
 }
 
 Tensor normalize_channels(const Tensor& x, float eps) {
