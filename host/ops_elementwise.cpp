@@ -44,6 +44,12 @@ Shape broadcast_shape(const Shape& a, const Shape& b, const char* op) {
   return out;
 }
 
+// Planes per work-item of the plane-wise CPU kernels: about 64K floats each, at least 8 work-items
+// where there are planes enough.
+static long plane_chunk(long planes, long plane_size) {
+  return std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + plane_size - 1) / plane_size));
+}
+
 void binary_raw(int op, const Tensor& a, const Tensor& b, const Tensor& out, float p0 = 0, float p1 = 0) {
   NCS o = ncs(out.shape()), x = ncs(a.shape()), y = ncs(b.shape());
   auto strides = [&](NCS v) {
@@ -60,8 +66,7 @@ void binary_raw(int op, const Tensor& a, const Tensor& b, const Tensor& out, flo
   if (rt.flavor() == KernelFlavor::Cpu && o.s >= 64) {
     // whole planes per work-item: contiguous, vectorisable inner loops
     long planes = long(o.n * o.c);
-    long chunk = std::max<long>(1, std::min<long>(planes, (65536 + o.s - 1) / o.s));
-    chunk = std::min<long>(chunk, std::max<long>(1, planes / 8));
+    long chunk = plane_chunk(planes, o.s);
     launch(rt.kernel("elementwise", "binary_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, op, planes,
            int(chunk), int(o.c), int(o.s), a.mem(), xn, xc, int(xs), b.mem(), yn, yc, int(ys), out.mem(), p0, p1);
     return;
@@ -69,7 +74,7 @@ void binary_raw(int op, const Tensor& a, const Tensor& b, const Tensor& out, flo
   if (rt.flavor() == KernelFlavor::Cpu && o.s == 1 && o.c >= 64) {
     // (N, C) matrices: rows of C contiguous values are the planes
     long planes = long(o.n);
-    long chunk = std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + o.c - 1) / o.c));
+    long chunk = plane_chunk(planes, o.c);
     long xr = x.n == o.n ? long(x.c) : 0, yr = y.n == o.n ? long(y.c) : 0;
     launch(rt.kernel("elementwise", "binary_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, op, planes,
            int(chunk), 1, int(o.c), a.mem(), xr, 0L, int(x.c == o.c), b.mem(), yr, 0L, int(y.c == o.c), out.mem(), p0,
@@ -361,7 +366,7 @@ Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope, float gain) 
   auto& rt = Runtime::get();
   if (rt.flavor() == KernelFlavor::Cpu && v.s >= 64) {
     long planes = long(v.n * v.c);
-    long chunk = std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + v.s - 1) / v.s));
+    long chunk = plane_chunk(planes, v.s);
     launch(rt.kernel("elementwise", "bias_lrelu_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
            int(chunk), int(v.c), int(v.s), x.mem(), bias.defined() ? bias.mem() : x.mem(), int(bias.defined()), slope,
            gain, y.mem());
@@ -394,12 +399,11 @@ std::pair<Tensor, Tensor> lrelu_backward_plane_sums(const Tensor& gy, const Tens
   ps_shape[0] = gy.shape()[0], ps_shape[1] = gy.shape()[1];
   Tensor out = Tensor::empty(gy.shape()), ps = Tensor::empty(ps_shape);
   const long planes = long(v.n * v.c);
-  const long chunk = std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + v.s - 1) / v.s));
+  const long chunk = plane_chunk(planes, v.s);
   launch(Runtime::get().kernel("reduce", "lrelu_grad_plane_sums"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
          int(chunk), int(v.s), gy.mem(), y.mem(), gain, slope * gain, out.mem(), ps.mem());
   out = record(out, "lrelu_backward", {gy}, lrelu_backward_rule(y, slope, gain));
-  Shape xs = gy.shape();
-  ps = record(ps, "sum_to", {out}, sum_to_rule(xs));
+  ps = record(ps, "sum_to", {out}, sum_to_rule(gy.shape()));
   return {out, ps};
 }
 
