@@ -101,6 +101,15 @@ bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 // ... mode 0 never (as SEMM_CONV_S2T=0), 1 few channels on wide images (the default), 2 every
 // pad-0 case; returns the previous mode
 int set_conv_s2t(int mode);
+// col (g x C*kh*kw x OH*OW) = the columns of images n0 .. n0 + g - 1 of x
+void im2col(const ConvDesc& d, cl_mem x, int n0, int g, cl_mem col);
+// out (N, M, OH, OW) = the stride-1 3x3 convolution of x (N, Q, H, W; zero pad 0 or 1) with w
+// (M, Q, 3, 3), or flip: the input gradient of a convolution with weight w (Q, M, 3, 3), x its
+// output gradient, by cl/conv_wa_cpu.cl (weights read in place) where that applies; false otherwise
+bool conv3x3_wa(int N, int Q, int H, int W, int pad, int M, cl_mem x, cl_mem w, int flip, cl_mem out);
+// ... mode 0 never (as SEMM_CONV_WA=0), 1 small planes (the default), 2 every plane of a
+// multiple of 16 pixels; returns the previous mode
+int set_conv_wa(int mode);
 // gx (images n0 .. n0 + g - 1) = the adjoint of im2col applied to col (g x C*kh*kw x OH*OW)
 void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx);
 }  // namespace detail

@@ -424,6 +424,10 @@ std::vector<ConvCase> conv_cases() {
       // (conv3x3_oc_img at 8 floats: in-channel chunks of 8, a partial last one)
       {2, 16, 40, 8, 8},   {1, 33, 17, 16, 16}, {3, 5, 64, 4, 4}, {1, 48, 32, 2, 8}, {2, 7, 9, 10, 10, 0},
       {1, 64, 64, 8, 8},   {3, 17, 20, 8, 8},   {2, 20, 17, 4, 16},
+      // ... 16-pixel planes as a GEMM on the weights in place (conv3x3_wa at 8 floats; in wa mode 2
+      // below every plane of a multiple of 16 pixels, several pixel blocks per image): a partial
+      // block of out channels, pad 0, rows of 8, and the existing 4 x 4 and 2 x 8 cases above
+      {3, 5, 13, 4, 4},    {2, 17, 7, 6, 6, 0}, {1, 31, 65, 4, 4}, {2, 3, 9, 2, 8},
       // ... and at stride 2 with pad 0, x read in place (and the input gradient, gy bordered; by
       // default up to 64 in channels)
       {2, 64, 40, 17, 17, 0, 2}, {1, 64, 32, 9, 9, 0, 2}, {1, 70, 33, 33, 65, 0, 2},
@@ -441,31 +445,68 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
   // The default choice of kernels; Winograd F(2x2) (stride 1, even sizes) and F(4x4) (sizes
   // multiples of 4) everywhere they apply; the
   // direct kernels only (oc mode 0), reading rows in place where they can or from the bordered
-  // copy only (rows mode 0); the out-channel-vectorised kernel everywhere it applies (oc mode 2)
+  // copy only (rows mode 0); the out-channel-vectorised kernel everywhere it applies (oc mode 2,
+  // weights in place off); the weights-in-place kernel everywhere it applies (wa mode 2)
   struct Modes {
-    int wino, rows, oc;
+    int wino, rows, oc, wa;
   };
   for (int simd : {16, 8})
-  for (Modes m : {Modes{1, 1, 1}, Modes{2, 1, 1}, Modes{3, 1, 1}, Modes{0, 1, 0}, Modes{0, 0, 0}, Modes{0, 1, 2}}) {
+  for (Modes m : {Modes{1, 1, 1, 1}, Modes{2, 1, 1, 1}, Modes{3, 1, 1, 1}, Modes{0, 1, 0, 0}, Modes{0, 0, 0, 0},
+                  Modes{0, 1, 2, 0}, Modes{0, 1, 1, 2}}) {
     if (simd == 8 && m.rows == 1 && m.wino == 0 && m.oc == 0) continue;  // (no rows in place at 8: same as {0, 0, 0})
     SimdScope scope(simd);
     const int was = detail::set_conv_winograd(m.wino), was_rows = detail::set_conv_rows(m.rows),
-              was_oc = detail::set_conv_oc(m.oc);
+              was_oc = detail::set_conv_oc(m.oc), was_wa = detail::set_conv_wa(m.wa);
     for (const ConvCase& c : conv_cases())
       for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
         // not affected: the weight gradient outside the default and Winograd modes; stride 2 in
-        // Winograd mode
+        // Winograd mode; in wa mode 2 all but stride-1 planes of 16 to 4096 pixels
         if (m.wino == 0 && p == Pass::BwdWeight) continue;
         if (c.stride != 1 && m.wino >= 2) continue;
+        if (m.wa == 2 && (c.stride != 1 || c.H * c.W > 4096 || (c.H * c.W) % 16 != 0)) continue;
         INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
                    << " stride=" << c.stride << " pass=" << int(p) << " modes winograd " << m.wino << " rows "
-                   << m.rows << " oc " << m.oc << " simd " << simd);
+                   << m.rows << " oc " << m.oc << " wa " << m.wa << " simd " << simd);
         CHECK(run_conv_case(c, p, g) == 0);
       }
     detail::set_conv_winograd(was);
     detail::set_conv_rows(was_rows);
     detail::set_conv_oc(was_oc);
+    detail::set_conv_wa(was_wa);
   }
+}
+
+// A choice of kernel must not change a result (a reconstruction equals frame 0 of an
+// interpolation bit for bit, whatever the batch size): the weights-in-place kernel against the
+// out-channel and the direct kernels on small planes, forward and input gradient.
+TEST_CASE("small planes give the same bits on every stride-1 kernel") {
+  std::mt19937 g(91);
+  SimdScope scope(8);
+  const int was_w = detail::set_conv_winograd(0), was_oc = detail::set_conv_oc(1), was_wa = detail::set_conv_wa(1);
+  for (const ConvCase& c : std::vector<ConvCase>{{3, 17, 13, 4, 4}, {2, 9, 20, 6, 6, 0}, {1, 24, 7, 8, 8}})
+    for (Pass p : {Pass::Fwd, Pass::BwdData}) {
+      const ConvDesc d = conv_desc(c);
+      const size_t nx = size_t(c.N) * c.C * c.H * c.W, ny = size_t(c.N) * c.O * d.OH * d.OW;
+      const size_t nin = p == Pass::Fwd ? nx : ny, nout = p == Pass::Fwd ? ny : nx;
+      BufferPtr in = upload(randv(nin, g)), w = upload(randv(size_t(c.O) * c.C * 9, g));
+      std::vector<std::vector<float>> outs;
+      for (int k = 0; k < 3; ++k) {  // weights in place; out channels in the lanes; direct
+        detail::set_conv_wa(k == 0 ? 2 : 0);
+        detail::set_conv_oc(k == 1 ? 2 : 0);
+        BufferPtr out = upload(std::vector<float>(nout, NAN));
+        if (p == Pass::Fwd)
+          REQUIRE(conv2d_forward_direct_cpu(d, in->mem(), w->mem(), out->mem()));
+        else
+          REQUIRE(conv2d_backward_data_direct_cpu(d, in->mem(), w->mem(), out->mem()));
+        outs.push_back(download(out, nout));
+      }
+      INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pass=" << int(p));
+      CHECK(std::memcmp(outs[0].data(), outs[1].data(), nout * sizeof(float)) == 0);
+      CHECK(std::memcmp(outs[0].data(), outs[2].data(), nout * sizeof(float)) == 0);
+    }
+  detail::set_conv_winograd(was_w);
+  detail::set_conv_oc(was_oc);
+  detail::set_conv_wa(was_wa);
 }
 
 TEST_CASE("the F(4x4) weight gradient is the same bit for bit whatever the number of work-items") {
@@ -516,45 +557,4 @@ TEST_CASE("direct convolutions decline what they do not handle") {
   d.kh = d.kw = 1;
   d.pad = 0;
   CHECK_FALSE(conv2d_backward_weight_direct_cpu(d, nullptr, nullptr, nullptr));
-}
-
-// The CPU-shaped reductions (cl/reduce.cl: reduce_sum_runs / reduce_sum_cols) at sizes large
-// enough to split every output into several partial sums, against a double sum. Kahan lanes keep
-// the error near one rounding of the result; 1e-6 relative to sum|x| is ~100x that.
-TEST_CASE("large reductions match a double-precision sum") {
-  struct Case {
-    Shape in, out;
-  };
-  const std::vector<Case> cases = {
-      {{3, 5, 1, 20000}, {1, 5, 1, 1}},     // runs over N and S, 13 parts
-      {{1, 1, 1, 100003}, {1, 1, 1, 1}},    // one long run, 24 parts
-      {{2000, 2, 1, 17}, {1, 2, 1, 17}},    // columns over N (a partial 16-block), 7 parts
-      {{40, 50, 1, 20}, {1, 1, 1, 20}},     // columns over N and C
-      {{7, 33, 1, 40}, {7, 1, 1, 40}},      // columns over C, one part
-      {{5, 3, 31, 65}, {5, 3, 1, 1}},       // runs over S only
-  };
-  std::mt19937 gen(7);
-  std::uniform_real_distribution<float> u(-1.f, 2.f);
-  for (const auto& c : cases) {
-    Tensor x = Tensor::empty(c.in);
-    std::vector<float> h(x.numel());
-    for (auto& v : h) v = u(gen);
-    x.copy_from_host(h.data());
-    std::vector<float> got = ops::sum_to(x, c.out).to_host();
-    auto dim = [](const Shape& s, size_t a) { return a < s.size() ? s[a] : 1; };
-    std::vector<double> ref(got.size(), 0.0), mag(got.size(), 0.0);
-    for (int64_t n = 0; n < c.in[0]; ++n)
-      for (int64_t ch = 0; ch < c.in[1]; ++ch)
-        for (int64_t s = 0; s < c.in[2] * c.in[3]; ++s) {
-          int64_t on = dim(c.out, 0) == 1 ? 0 : n, oc = dim(c.out, 1) == 1 ? 0 : ch,
-                  os = c.out[2] * c.out[3] == 1 ? 0 : s;
-          size_t o = size_t((on * c.out[1] + oc) * c.out[2] * c.out[3] + os);
-          float v = h[size_t((n * c.in[1] + ch) * c.in[2] * c.in[3] + s)];
-          ref[o] += v, mag[o] += std::fabs(v);
-        }
-    double worst = 0;
-    for (size_t o = 0; o < got.size(); ++o) worst = std::max(worst, std::fabs(got[o] - ref[o]) / mag[o]);
-    INFO("sum_to " << shape_str(c.in) << " -> " << shape_str(c.out));
-    CHECK(worst < 1e-6);
-  }
 }

@@ -3,7 +3,9 @@
 // the CPU-shaped and the GPU-shaped kernels, both on the test device (PoCL in CI).
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "op_check.h"
 
@@ -289,4 +291,45 @@ TEST_CASE("every op against its double reference: CPU-shaped kernels") {
 TEST_CASE("every op against its double reference: GPU-shaped kernels") {
   std::printf("GPU-shaped kernels on %s\n", Runtime::get().info().name.c_str());
   run_table(KernelFlavor::Gpu);
+}
+
+// The CPU-shaped reductions (cl/reduce.cl: reduce_sum_runs / reduce_sum_cols) at sizes large
+// enough to split every output into several partial sums, against a double sum. Kahan lanes keep
+// the error near one rounding of the result; 1e-6 relative to sum|x| is ~100x that.
+TEST_CASE("large reductions match a double-precision sum") {
+  struct Case {
+    Shape in, out;
+  };
+  const std::vector<Case> cases = {
+      {{3, 5, 1, 20000}, {1, 5, 1, 1}},     // runs over N and S, 13 parts
+      {{1, 1, 1, 100003}, {1, 1, 1, 1}},    // one long run, 24 parts
+      {{2000, 2, 1, 17}, {1, 2, 1, 17}},    // columns over N (a partial 16-block), 7 parts
+      {{40, 50, 1, 20}, {1, 1, 1, 20}},     // columns over N and C
+      {{7, 33, 1, 40}, {7, 1, 1, 40}},      // columns over C, one part
+      {{5, 3, 31, 65}, {5, 3, 1, 1}},       // runs over S only
+  };
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<float> u(-1.f, 2.f);
+  for (const auto& c : cases) {
+    Tensor x = Tensor::empty(c.in);
+    std::vector<float> h(x.numel());
+    for (auto& v : h) v = u(gen);
+    x.copy_from_host(h.data());
+    std::vector<float> got = ops::sum_to(x, c.out).to_host();
+    auto dim = [](const Shape& s, size_t a) { return a < s.size() ? s[a] : 1; };
+    std::vector<double> ref(got.size(), 0.0), mag(got.size(), 0.0);
+    for (int64_t n = 0; n < c.in[0]; ++n)
+      for (int64_t ch = 0; ch < c.in[1]; ++ch)
+        for (int64_t s = 0; s < c.in[2] * c.in[3]; ++s) {
+          int64_t on = dim(c.out, 0) == 1 ? 0 : n, oc = dim(c.out, 1) == 1 ? 0 : ch,
+                  os = c.out[2] * c.out[3] == 1 ? 0 : s;
+          size_t o = size_t((on * c.out[1] + oc) * c.out[2] * c.out[3] + os);
+          float v = h[size_t((n * c.in[1] + ch) * c.in[2] * c.in[3] + s)];
+          ref[o] += v, mag[o] += std::fabs(v);
+        }
+    double worst = 0;
+    for (size_t o = 0; o < got.size(); ++o) worst = std::max(worst, std::fabs(got[o] - ref[o]) / mag[o]);
+    INFO("sum_to " << shape_str(c.in) << " -> " << shape_str(c.out));
+    CHECK(worst < 1e-6);
+  }
 }
