@@ -228,22 +228,20 @@ bool rows_in_place(int C, int SH, int SW, int W) {
 
 // Out channels in the lanes (cl/conv_ocvec_cpu.cl), tiles of Shape::oc_rp pixels x 16*oc_vn out
 // channels: stride-1 forward / backward data on images at most kOcMaxW wide (the direct kernel's
-// 16-pixel vectors leave a third of the lanes idle at 8 x 8) or with at most kOcMaxInC in
-// channels, from kOcMinPixels output pixels (N x H x W; below, the weight packing costs more
-// than it saves); every stride-2 forward with pad 0 (x in place, not its phase split). GFLOP/s
+// idles a third of its lanes at 8 x 8) or with at most kOcMaxInC in channels, from kOcMinPixels
+// output pixels (N H W; below, the weight packing costs more than it saves; small planes go to
+// conv3x3_wa first); every stride-2 forward with pad 0 (x in place, not its phase split). GFLOP/s
 // against the direct kernel (2 alternations, stride 1 with Winograd off), batch 4 unless noted:
-//   fwd       c512 8^2 192-196 -> 256-264, c256 16^2 245-252 -> 276-285 (batch 1 even), c32 256^2
-//             196-208 -> 236-238 (batch 1 207-232 -> 238-248); c128 64^2 and 32^2 slower
-//             (270-306 -> 201-282): direct or Winograd; c512 4^2 batch 1 120 -> 57-78: direct;
-//   bwd data  c512 8^2 148-155 -> 239-242 (batch 1 123-132 -> 142-160), c256 16^2 228 ->
-//             267-273, c512 4^2 85-101 -> 110-116, c32 256^2 200-213 -> 223-234;
+//   fwd       c512 8^2 192-196 -> 256-264, c256 16^2 245-252 -> 276-285 (batch 1 even), c32 256^2 196-208
+//             -> 236-238 (batch 1 207-232 -> 238-248); c128 64^2 and 32^2 slower (270-306 -> 201-282);
+//   bwd data  c512 8^2 148-155 -> 239-242 (batch 1 123-132 -> 142-160), c256 16^2 228 -> 267-273,
+//             c32 256^2 200-213 -> 223-234 (4^2: conv3x3_wa);
 //   stride 2  c32 -> 64 257^2 140 -> 234-242, c64 -> 128 129^2 186-200 -> 277-300, c128 -> 256
 //             65^2 213-223 -> 278-281, c512 17^2 156 -> 239-253, c256 -> 512 33^2 210 -> 260-276.
-// 8 x 48 tiles (VN 3) were slower (c512 8^2: 57 vs 43 ms). Training (3 alternations with SEMM_CONV_OC=0):
-// 7.29-7.46 vs 7.67-7.92 s per iteration. Stride-1 planes of kOcImgMinPixels to kOcImgMaxPixels at 8
-// floats: conv3x3_oc_img (in-channel chunks over all tiles, the same sums; in-run alternation, speed
-// ratios: c512 8^2 fwd batch 2 / 4 / 18 1.07 / 1.14-1.17 / 1.18, bwd data batch 1 / 4 1.11 / 1.14, c128
-// 8^2 1.07; not taken: c512 4^2 0.98-1.09, c256 16^2 0.94-1.01, stride 2 to 8^2 0.89-0.94).
+// 8 x 48 tiles (VN 3) were slower (c512 8^2: 57 vs 43 ms). Training (3 alternations, SEMM_CONV_OC=0): 7.29-7.46
+// vs 7.67-7.92 s. Planes of kOcImgMinPixels to kOcImgMaxPixels at 8 floats: conv3x3_oc_img (in-channel chunks
+// over all tiles, the same sums; speed ratios: c512 8^2 fwd batch 2 / 4 / 18 1.07 / 1.14-1.17 / 1.18, bwd data
+// batch 1 / 4 1.11 / 1.14, c128 8^2 1.07; 4^2 0.98-1.09, 16^2 0.94-1.01, stride 2 to 8^2 0.89-0.94: not taken).
 constexpr int kOcMaxW = 16, kOcMaxInC = 64, kOcImgMinPixels = 17, kOcImgMaxPixels = 64;
 // Stride-2 input prefetch, 16 columns (two tiles) ahead. In-run alternation against none, 8-float
 // tiles (2-core Zen 3), speed ratios over 5 runs, batch 4: c32 -> 64 from 257^2 1.17-1.37, c64 ->
