@@ -1,5 +1,5 @@
-// CPU-shaped stride-1 3x3 convolution of small planes as a GEMM whose A operand is the weight
-// tensor read in place: y (M x pixels) = A (M x 9Q) col (9Q x pixels). The out-channel kernel
+// CPU-shaped 3x3 convolution onto small planes as a GEMM whose A operand is the weight tensor
+// read in place: y (M x pixels) = A (M x 9Q) col (9Q x pixels), col from im2col_small (below). The out-channel kernel
 // (cl/conv_ocvec_cpu.cl) packs the weights first, a pass over all of them (9.4 MB at 512
 // channels) that cost as much as a 4 x 4 layer's arithmetic; here only the input is rearranged
 // (im2col: 9 x its size, 1.2 MB for 512 channels of 4 x 4 at batch 4).
@@ -8,7 +8,7 @@
 // col per k), RM float16 accumulators. Per k: one float16 load of col, RM broadcasts, RM FMAs.
 // Every output sums its products in the order k = q * 9 + t from 0, as the out-channel and direct
 // kernels do, so the results are the same bit for bit.
-//   col: im2col of the input (N, 9Q, P), P = OH * OW a multiple of 16 (-DP);
+//   col: the columns of the input (N, 9Q, P), P = OH * OW a multiple of 16 (-DP), any stride;
 //   w:   FLIP 0: the forward weight (M, Q, 3, 3), A(m, q*9 + t) = w[m][q][t];
 //        FLIP 1: a forward weight (Q, M, 3, 3) for the input gradient, A(m, q*9 + t) = w[q][m][8 - t];
 //   y:   (N, M, P).
@@ -51,8 +51,8 @@ void conv3x3_wa(int M, int Q, __global const float* col, __global const float* w
     if (m0 + r < M) vstore16(acc[r], 0, out + (long)r * P);
 }
 
-// col (N, 9Q, P) = the 3x3 columns of x (N, Q, IH, IW; zero pad PAD) for an OH x OW output
-// (P = OH * OW): work-item (QC in channels, image), each plane and its 9 x P columns in cache
+// col (N, 9Q, P) = the 3x3 columns of x (N, Q, IH, IW; zero pad PAD, stride S) for an OH x OWC
+// output (P = OH * OWC): work-item (QC in channels, image), each plane and its 9 x P columns in cache
 // (im2col_rows spends a work-item per output row, 4 floats at 4 x 4: 0.5 GB/s).
 #ifndef IH
 #define IH 4
@@ -63,7 +63,12 @@ void conv3x3_wa(int M, int Q, __global const float* col, __global const float* w
 #ifndef PAD
 #define PAD 1
 #endif
+#ifndef S
+#define S 1
+#endif
+#ifndef OWC
 #define OWC (IW + 2 * PAD - 2)
+#endif
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void im2col_small(int Q, int QC, __global const float* x, __global float* col) {
   const int q0 = get_global_id(0) * QC, n = get_global_id(1), q1 = min(Q, q0 + QC);
@@ -73,7 +78,7 @@ void im2col_small(int Q, int QC, __global const float* x, __global float* col) {
 #pragma unroll
     for (int t = 0; t < 9; ++t)
       for (int p = 0; p < P; ++p) {
-        const int iy = p / OWC + t / 3 - PAD, ix = p % OWC + t % 3 - PAD;
+        const int iy = S * (p / OWC) + t / 3 - PAD, ix = S * (p % OWC) + t % 3 - PAD;
         out[t * P + p] = iy >= 0 && iy < IH && ix >= 0 && ix < IW ? xp[iy * IW + ix] : 0.f;
       }
   }

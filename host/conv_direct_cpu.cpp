@@ -514,6 +514,7 @@ bool conv_winograd_applies(const ConvDesc& d, int pass) {
 }  // namespace detail
 
 bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
+  if (detail::conv3x3_wa_forward(d, x, w, y)) return true;
   if (is_direct_3x3(d, 2) && oc_s2_applies(d)) {  // x read in place
     conv3x3_oc(d.N, d.C, d.O, d.OH, d.OW, x, w, 0, y, 2, d.H, d.W);
     return true;
@@ -525,7 +526,6 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
   }
   if (!is_direct_3x3(d)) return false;
   if (conv3x3_winograd(d.N, d.C, d.O, d.OH, d.OW, x, d.H, d.W, d.pad, w, 0, y)) return true;
-  if (detail::conv3x3_wa(d.N, d.C, d.H, d.W, d.pad, d.O, x, w, 0, y)) return true;
   if (oc_applies(d.N, d.C, d.OH, d.OW, shape().oc_fwd_min_n)) {
     BufferPtr xp = bordered(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
     conv3x3_oc(d.N, d.C, d.O, d.OH, d.OW, xp->mem(), w, 0, y);
@@ -550,7 +550,7 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
   // The adjoint of a 3x3 stride-1 convolution with pad p is the 3x3 convolution of gy bordered
   // by 2 - p zeros, with the weight transposed (c <-> o) and flipped; its output is H x W.
   if (conv3x3_winograd(d.N, d.O, d.C, d.H, d.W, gy, d.OH, d.OW, 2 - d.pad, w, 1, gx)) return true;
-  if (detail::conv3x3_wa(d.N, d.O, d.OH, d.OW, 2 - d.pad, d.C, gy, w, 1, gx)) return true;
+  if (detail::conv3x3_wa_backward_data(d, gy, w, gx)) return true;
   if (oc_applies(d.N, d.O, d.H, d.W)) {
     BufferPtr gp = bordered(d.N * d.O, d.OH, d.OW, 2 - d.pad, d.H, d.W, gy);
     conv3x3_oc(d.N, d.O, d.C, d.H, d.W, gp->mem(), w, 1, gx);

@@ -103,10 +103,10 @@ bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 int set_conv_s2t(int mode);
 // col (g x C*kh*kw x OH*OW) = the columns of images n0 .. n0 + g - 1 of x
 void im2col(const ConvDesc& d, cl_mem x, int n0, int g, cl_mem col);
-// out (N, M, OH, OW) = the stride-1 3x3 convolution of x (N, Q, H, W; zero pad 0 or 1) with w
-// (M, Q, 3, 3), or flip: the input gradient of a convolution with weight w (Q, M, 3, 3), x its
-// output gradient, by cl/conv_wa_cpu.cl (weights read in place) where that applies; false otherwise
-bool conv3x3_wa(int N, int Q, int H, int W, int pad, int M, cl_mem x, cl_mem w, int flip, cl_mem out);
+// The 3x3 forward (stride 1 or 2, zero pad 0 or 1) and the stride-1 input gradient on small planes
+// by cl/conv_wa_cpu.cl (a GEMM with the weights read in place) where the mode takes d; false otherwise
+bool conv3x3_wa_forward(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);
+bool conv3x3_wa_backward_data(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 // ... mode 0 never (as SEMM_CONV_WA=0), 1 small planes (the default), 2 every plane of a
 // multiple of 16 pixels; returns the previous mode
 int set_conv_wa(int mode);

@@ -1,5 +1,5 @@
-// Stride-1 3x3 convolutions of small planes (forward and input gradient) as a GEMM with the
-// weights read in place (cl/conv_wa_cpu.cl): im2col of the input, then one launch.
+// 3x3 convolutions onto small planes (the forward at stride 1 or 2, the stride-1 input gradient)
+// as a GEMM with the weights read in place (cl/conv_wa_cpu.cl): im2col of the input, one launch.
 #include <atomic>
 #include <cstdlib>
 #include <string>
@@ -25,8 +25,9 @@ std::atomic<int>& wa_mode() {
 // 1.49 x 1.17 / 1.67 x 1.18 / 1.15 x 1.16 (the second factor: im2col_small instead of im2col_rows);
 // 8^2 batch 1 0.97-1.11 / 1.11-1.36 (fwd / bwd data), batch 2 1.14 / 1.12, batch 4 0.93 / 0.84,
 // batch 18 0.84 / 0.80; 16^2 batch 1 and 4 0.45-0.54 (a plane's columns outgrow L2 across the
-// row blocks). The results are the same bit for bit (test_fast_kernels), so the choice may depend
-// on the batch.
+// row blocks); stride 2 from 9^2 to 4^2 batch 1 / 4 / 18 2.60 / 1.52 / 1.42, from 17^2 to 8^2
+// (256 -> 512 channels) batch 1 1.13, batch 4 1.06. The results are the same bit for bit
+// (test_fast_kernels), so the choice may depend on the batch.
 constexpr int kMaxPixels = 16, kMaxSmallPixels = 64, kMaxBatchPixels = 128;
 // Register block: kRows out channels x 16 pixels (12 of the 16 ymm registers at 8 floats).
 constexpr int kRows = 6;
@@ -37,10 +38,13 @@ size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 
 int set_conv_wa(int mode) { return wa_mode().exchange(mode); }
 
-bool conv3x3_wa(int N, int Q, int H, int W, int pad, int M, cl_mem x, cl_mem w, int flip, cl_mem out) {
+namespace {
+// out (N, M, OH, OW) = the 3x3 convolution of x (N, Q, H, W; zero pad 0 or 1, stride 1 or 2) with w
+// (M, Q, 3, 3), or flip: with w (Q, M, 3, 3) transposed and rotated (stride 1: an input gradient)
+bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x, cl_mem w, int flip, cl_mem out) {
   const int mode = wa_mode().load();
   auto& rt = Runtime::get();
-  const ConvDesc d = make_conv_desc(N, Q, H, W, M, 3, 3, 1, pad);
+  const ConvDesc d = make_conv_desc(N, Q, H, W, M, 3, 3, stride, pad);
   const int P = d.OH * d.OW;
   const bool fits = P <= kMaxPixels || (P <= kMaxSmallPixels && long(N) * P <= kMaxBatchPixels);
   if (mode == 0 || P % 16 != 0 || (mode == 1 && (!fits || rt.simd() != 8))) return false;
@@ -48,17 +52,27 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int M, cl_mem x, cl_mem w, 
   const std::string opts =
       "-DRM=" + std::to_string(kRows) + " -DP=" + std::to_string(P) + " -DFLIP=" + std::to_string(flip);
   const std::string io = " -DP=" + std::to_string(P) + " -DIH=" + std::to_string(H) + " -DIW=" + std::to_string(W) +
-                         " -DPAD=" + std::to_string(pad);
+                         " -DPAD=" + std::to_string(pad) + " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride);
   launch(rt.kernel("conv_wa_cpu", "im2col_small", io), {ceil_div(Q, kIm2colChannels), size_t(N)}, {1, 1}, Q,
          kIm2colChannels, x, col->mem());
   rt.set_profile_tag([&] {
     return "N" + std::to_string(N) + " " + std::to_string(Q) + "->" + std::to_string(M) + " " + std::to_string(d.OH) +
-           "x" + std::to_string(d.OW) + (flip ? " bwd_data" : "") +
+           "x" + std::to_string(d.OW) + (flip ? " bwd_data" : stride == 2 ? " s2" : "") +
            " gflop=" + std::to_string(2e-9 * 9 * N * Q * M * P);
   });
   launch(rt.kernel("conv_wa_cpu", "conv3x3_wa", opts), {ceil_div(M, kRows), size_t(N) * (P / 16)}, {1, 1}, M, Q,
          col->mem(), w, out);
   return true;
+}
+bool is_3x3(const ConvDesc& d) { return d.kh == 3 && d.kw == 3 && (d.pad == 0 || d.pad == 1) && d.N > 0; }
+}  // namespace
+
+bool conv3x3_wa_forward(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
+  return is_3x3(d) && (d.stride == 1 || d.stride == 2) && conv3x3_wa(d.N, d.C, d.H, d.W, d.pad, d.stride, d.O, x, w, 0, y);
+}
+// The adjoint of a stride-1 convolution with pad p: gy bordered by 2 - p, the weight flipped.
+bool conv3x3_wa_backward_data(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
+  return is_3x3(d) && d.stride == 1 && conv3x3_wa(d.N, d.O, d.OH, d.OW, 2 - d.pad, 1, d.C, gy, w, 1, gx);
 }
 
 }  // namespace detail

@@ -428,6 +428,8 @@ std::vector<ConvCase> conv_cases() {
       // below every plane of a multiple of 16 pixels, several pixel blocks per image): a partial
       // block of out channels, pad 0, rows of 8, and the existing 4 x 4 and 2 x 8 cases above
       {3, 5, 13, 4, 4},    {2, 17, 7, 6, 6, 0}, {1, 31, 65, 4, 4}, {2, 3, 9, 2, 8},
+      // ... and the stride-2 forward to 4 x 4 (pad 0 and 1) and to 8 x 8 at batch 1
+      {2, 9, 20, 9, 9, 0, 2}, {3, 5, 13, 8, 8, 1, 2}, {1, 6, 7, 17, 17, 0, 2},
       // ... and at stride 2 with pad 0, x read in place (and the input gradient, gy bordered; by
       // default up to 64 in channels)
       {2, 64, 40, 17, 17, 0, 2}, {1, 64, 32, 9, 9, 0, 2}, {1, 70, 33, 33, 65, 0, 2},
@@ -460,10 +462,15 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
     for (const ConvCase& c : conv_cases())
       for (Pass p : {Pass::Fwd, Pass::BwdData, Pass::BwdWeight}) {
         // not affected: the weight gradient outside the default and Winograd modes; stride 2 in
-        // Winograd mode; in wa mode 2 all but stride-1 planes of 16 to 4096 pixels
+        // Winograd mode; in wa mode 2 all but the forward (stride 1 or 2) and the stride-1 input
+        // gradient onto planes of a multiple of 16 pixels, at most 4096
         if (m.wino == 0 && p == Pass::BwdWeight) continue;
         if (c.stride != 1 && m.wino >= 2) continue;
-        if (m.wa == 2 && (c.stride != 1 || c.H * c.W > 4096 || (c.H * c.W) % 16 != 0)) continue;
+        const ConvDesc cd = conv_desc(c);
+        const int wa_plane = p == Pass::Fwd ? cd.OH * cd.OW : c.H * c.W;
+        if (m.wa == 2 && (p == Pass::BwdWeight || (c.stride != 1 && p != Pass::Fwd) || wa_plane > 4096 ||
+                          wa_plane % 16 != 0))
+          continue;
         INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad=" << c.pad
                    << " stride=" << c.stride << " pass=" << int(p) << " modes winograd " << m.wino << " rows "
                    << m.rows << " oc " << m.oc << " wa " << m.wa << " simd " << simd);
@@ -478,13 +485,15 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
 
 // A choice of kernel must not change a result (a reconstruction equals frame 0 of an
 // interpolation bit for bit, whatever the batch size): the weights-in-place kernel against the
-// out-channel and the direct kernels on small planes, forward and input gradient.
+// out-channel and the direct kernels on small planes, forward (stride 1 and 2) and input gradient.
 TEST_CASE("small planes give the same bits on every stride-1 kernel") {
   std::mt19937 g(91);
   SimdScope scope(8);
   const int was_w = detail::set_conv_winograd(0), was_oc = detail::set_conv_oc(1), was_wa = detail::set_conv_wa(1);
-  for (const ConvCase& c : std::vector<ConvCase>{{3, 17, 13, 4, 4}, {2, 9, 20, 6, 6, 0}, {1, 24, 7, 8, 8}})
+  for (const ConvCase& c : std::vector<ConvCase>{{3, 17, 13, 4, 4}, {2, 9, 20, 6, 6, 0}, {1, 24, 7, 8, 8},
+                                                 {2, 9, 20, 9, 9, 0, 2}, {1, 6, 7, 17, 17, 0, 2}})
     for (Pass p : {Pass::Fwd, Pass::BwdData}) {
+      if (c.stride == 2 && p == Pass::BwdData) continue;  // (the forward only)
       const ConvDesc d = conv_desc(c);
       const size_t nx = size_t(c.N) * c.C * c.H * c.W, ny = size_t(c.N) * c.O * d.OH * d.OW;
       const size_t nin = p == Pass::Fwd ? nx : ny, nout = p == Pass::Fwd ? ny : nx;
