@@ -39,9 +39,7 @@ size_t row_chunk(long rows, long row_len) {
 }
 bool cpu_rows() { return Runtime::get().flavor() == KernelFlavor::Cpu; }
 
-}  // namespace
-
-void detail::im2col(const ConvDesc& d, cl_mem x, int n0, int g, cl_mem col) {
+void im2col(const ConvDesc& d, cl_mem x, int n0, int g, cl_mem col) {
   if (cpu_rows()) {
     long rows = long(g) * col_k(d) * d.OH;
     size_t chunk = row_chunk(rows, d.OW);
@@ -54,9 +52,6 @@ void detail::im2col(const ConvDesc& d, cl_mem x, int n0, int g, cl_mem col) {
   launch(Runtime::get().kernel("conv", "im2col"), {global}, {local}, total, chunk, x, long(n0), d.C, d.H, d.W, d.kh,
          d.kw, d.stride, d.pad, d.OH, d.OW, col);
 }
-
-namespace {
-using detail::im2col;
 bool use_direct() { return Runtime::get().flavor() == KernelFlavor::Cpu; }
 }  // namespace
 

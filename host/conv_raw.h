@@ -101,8 +101,6 @@ bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 // ... mode 0 never (as SEMM_CONV_S2T=0), 1 few channels on wide images (the default), 2 every
 // pad-0 case; returns the previous mode
 int set_conv_s2t(int mode);
-// col (g x C*kh*kw x OH*OW) = the columns of images n0 .. n0 + g - 1 of x
-void im2col(const ConvDesc& d, cl_mem x, int n0, int g, cl_mem col);
 // The 3x3 forward (stride 1 or 2, zero pad 0 or 1) and the stride-1 input gradient on small planes
 // by cl/conv_wa_cpu.cl (a GEMM with the weights read in place) where the mode takes d; false otherwise
 bool conv3x3_wa_forward(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);

@@ -52,7 +52,8 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
   const std::string opts =
       "-DRM=" + std::to_string(kRows) + " -DP=" + std::to_string(P) + " -DFLIP=" + std::to_string(flip);
   const std::string io = " -DP=" + std::to_string(P) + " -DIH=" + std::to_string(H) + " -DIW=" + std::to_string(W) +
-                         " -DPAD=" + std::to_string(pad) + " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride);
+                         " -DPAD=" + std::to_string(pad) + " -DOWC=" + std::to_string(d.OW) +
+                         " -DS=" + std::to_string(stride);
   launch(rt.kernel("conv_wa_cpu", "im2col_small", io), {ceil_div(Q, kIm2colChannels), size_t(N)}, {1, 1}, Q,
          kIm2colChannels, x, col->mem());
   rt.set_profile_tag([&] {
@@ -64,11 +65,14 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
          col->mem(), w, out);
   return true;
 }
-bool is_3x3(const ConvDesc& d) { return d.kh == 3 && d.kw == 3 && (d.pad == 0 || d.pad == 1) && d.N > 0; }
+bool is_3x3(const ConvDesc& d) {
+  return d.kh == 3 && d.kw == 3 && (d.pad == 0 || d.pad == 1) && d.N > 0 && d.C > 0 && d.O > 0 && d.OH > 0 && d.OW > 0;
+}
 }  // namespace
 
 bool conv3x3_wa_forward(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) {
-  return is_3x3(d) && (d.stride == 1 || d.stride == 2) && conv3x3_wa(d.N, d.C, d.H, d.W, d.pad, d.stride, d.O, x, w, 0, y);
+  return is_3x3(d) && (d.stride == 1 || d.stride == 2) &&
+         conv3x3_wa(d.N, d.C, d.H, d.W, d.pad, d.stride, d.O, x, w, 0, y);
 }
 // The adjoint of a stride-1 convolution with pad p: gy bordered by 2 - p, the weight flipped.
 bool conv3x3_wa_backward_data(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
