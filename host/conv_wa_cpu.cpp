@@ -19,16 +19,19 @@ std::atomic<int>& wa_mode() {
   return mode;
 }
 // Where it runs by default (8-float devices, the only ones measured): planes of kMaxPixels
-// pixels, and planes of up to kMaxSmallPixels where the batch has at most kMaxBatchPixels. In-run
+// pixels, and planes of up to kMaxSmallPixels where the batch has at most kMaxBatchPixels and there
+// are at least kMinSmallQ in channels (weights large enough that packing them costs). In-run
 // alternation against the out-channel kernels (which pack the weights per call), c512, speed
 // ratios, 2-core Zen 3: 4^2 fwd batch 1 / 4 / 18 1.48 x 1.20 / 1.69 x 1.23 / 1.05 x 1.18, bwd data
 // 1.49 x 1.17 / 1.67 x 1.18 / 1.15 x 1.16 (the second factor: im2col_small instead of im2col_rows);
 // 8^2 batch 1 0.97-1.11 / 1.11-1.36 (fwd / bwd data), batch 2 1.14 / 1.12, batch 4 0.93 / 0.84,
 // batch 18 0.84 / 0.80; 16^2 batch 1 and 4 0.45-0.54 (a plane's columns outgrow L2 across the
 // row blocks); stride 2 from 9^2 to 4^2 batch 1 / 4 / 18 2.60 / 1.52 / 1.42, from 17^2 to 8^2
-// (256 -> 512 channels) batch 1 1.13, batch 4 1.06. The results are the same bit for bit
-// (test_fast_kernels), so the choice may depend on the batch.
-constexpr int kMaxPixels = 16, kMaxSmallPixels = 64, kMaxBatchPixels = 128;
+// (256 -> 512 channels) batch 1 1.13, batch 4 1.06. At 128 channels, batch 1, 8^2 (bench_model's
+// encoder, serialised profile): 0.82 + 0.09 ms (im2col) vs the direct kernel's 0.79, stride 2 from
+// 128 to 256 1.21 + 0.1 vs 0.90 + 0.35 (packing), so not there. The results are the same bit for
+// bit (test_fast_kernels), so the choice may depend on the batch and the channels.
+constexpr int kMaxPixels = 16, kMaxSmallPixels = 64, kMaxBatchPixels = 128, kMinSmallQ = 256;
 // Register block: kRows out channels x 16 pixels (12 of the 16 ymm registers at 8 floats).
 constexpr int kRows = 6;
 // im2col_small: in channels per work-item
@@ -46,7 +49,7 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
   auto& rt = Runtime::get();
   const ConvDesc d = make_conv_desc(N, Q, H, W, M, 3, 3, stride, pad);
   const int P = d.OH * d.OW;
-  const bool fits = P <= kMaxPixels || (P <= kMaxSmallPixels && long(N) * P <= kMaxBatchPixels);
+  const bool fits = P <= kMaxPixels || (P <= kMaxSmallPixels && long(N) * P <= kMaxBatchPixels && Q >= kMinSmallQ);
   if (mode == 0 || P % 16 != 0 || (mode == 1 && (!fits || rt.simd() != 8))) return false;
   BufferPtr col = rt.alloc(size_t(N) * Q * 9 * P * sizeof(float));
   const std::string opts =
