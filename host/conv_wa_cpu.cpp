@@ -32,9 +32,12 @@ std::atomic<int>& wa_mode() {
 // 128 to 256 1.21 + 0.1 vs 0.90 + 0.35 (packing), so not there. The results are the same bit for
 // bit (test_fast_kernels), so the choice may depend on the batch and the channels.
 constexpr int kMaxPixels = 16, kMaxSmallPixels = 64, kMaxBatchPixels = 128, kMinSmallQ = 256;
-// Register block: kRows out channels x 16 pixels (12 of the 16 ymm registers at 8 floats).
+// Register block: kRows out channels x 16 pixels (12 of the 16 ymm registers at 8 floats). Against
+// 6 (c512 4^2, batch 1 / 4 / 18, speed ratios): 3 0.92 / 0.82 / 0.82, 4 1.02 / 0.95 / 0.96, 5 0.93 /
+// 0.94 / 1.02.
 constexpr int kRows = 6;
-// im2col_small: in channels per work-item
+// im2col_small: in channels per work-item (against 16, same cases: 4 0.96-1.00, 64 0.99-1.06, 512
+// 0.90-1.03)
 constexpr int kIm2colChannels = 16;
 size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
