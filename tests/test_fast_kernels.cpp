@@ -486,7 +486,7 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
 // A choice of kernel must not change a result (a reconstruction equals frame 0 of an
 // interpolation bit for bit, whatever the batch size): the weights-in-place kernel against the
 // out-channel and the direct kernels on small planes, forward (stride 1 and 2) and input gradient.
-TEST_CASE("small planes give the same bits on every stride-1 kernel") {
+TEST_CASE("small planes give the same bits on every 3x3 kernel") {
   std::mt19937 g(91);
   SimdScope scope(8);
   const int was_w = detail::set_conv_winograd(0), was_oc = detail::set_conv_oc(1), was_wa = detail::set_conv_wa(1);
