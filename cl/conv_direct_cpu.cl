@@ -505,14 +505,14 @@ void reduce_partials(int len, int nparts, __global const float* part, __global f
   }
 }
 
-// Small planes, backward weight as one GEMM over all images (see host/conv_direct_cpu.cpp):
-// colT[n*H*W + p][c*9 + t] = x[n][c][y + ky - 1][x + kx - 1] (0 outside), p = y*W + x.
-// One work-item per (p, n).
+// Small planes, backward weight as one GEMM over all images (see host/conv_direct_cpu.cpp), for an
+// output of P pixels, OW wide: colT[n*P + p][c*9 + t] = x[n][c][S y + ky - PAD][S x + kx - PAD] (0
+// outside), p = y*OW + x. One work-item per (p, n).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void im2col_t(int C, int H, int W, __global const float* x, __global float* colT) {
-  const int p = get_global_id(0), n = get_global_id(1);
-  const int yy = p / W, xx = p - yy * W;
-  __global float* out = colT + ((long)n * H * W + p) * C * 9;
+void im2col_t(int C, int H, int W, int OW, int S, int PAD, __global const float* x, __global float* colT) {
+  const int p = get_global_id(0), n = get_global_id(1), P = get_global_size(0);
+  const int yy = p / OW, xx = p - yy * OW;
+  __global float* out = colT + ((long)n * P + p) * C * 9;
   x += (long)n * C * H * W;
   for (int c = 0; c < C; ++c) {
     __global const float* xc = x + (long)c * H * W;
@@ -520,7 +520,7 @@ void im2col_t(int C, int H, int W, __global const float* x, __global float* colT
     for (int ky = 0; ky < 3; ++ky)
 #pragma unroll
       for (int kx = 0; kx < 3; ++kx) {
-        const int sy = yy + ky - 1, sx = xx + kx - 1;
+        const int sy = S * yy + ky - PAD, sx = S * xx + kx - PAD;
         out[c * 9 + ky * 3 + kx] = (sy >= 0 && sy < H && sx >= 0 && sx < W) ? xc[sy * W + sx] : 0.f;
       }
   }

@@ -566,29 +566,29 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
 }
 
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
-  if (is_direct_3x3(d, 2)) {
-    // small planes: too few pixels for the pixel-vectorised kernel; im2col + split-K GEMM is faster
-    if (d.OH * d.OW <= kSmallPlane) return false;
-    BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
-    conv3x3_weight_grad(d, xp->mem(), 4 * phase_plane(d.OH, d.OW), 1, options_s2(), gy, gw);
-    return true;
-  }
-  if (!is_direct_3x3(d)) return false;
-  if (conv3x3_winograd_weight_grad(d, x, gy, gw)) return true;
+  if (!is_direct_3x3(d) && !is_direct_3x3(d, 2)) return false;
+  if (d.stride == 1 && conv3x3_winograd_weight_grad(d, x, gy, gw)) return true;
   auto& rt = Runtime::get();
-  if (d.OH * d.OW <= kSmallPlane && d.pad == 1) {  // (im2col_t builds "same" columns only)
+  if (d.OH * d.OW <= kSmallPlane && (d.pad == 1 || d.stride == 2)) {
     // Small planes: too few pixels per image for the pixel-vectorised kernel, so run one GEMM
-    // over all images: gw (O x 9C) = gy (O x N*HW) * colT (N*HW x 9C).
-    const int P = d.H * d.W, NP = d.N * P, K9 = d.C * 9;
+    // over all images: gw (O x 9C) = gy (O x N*OH*OW) * colT (N*OH*OW x 9C). At stride 2 against a
+    // GEMM per image (K = OH*OW) on im2col_rows, speed ratios: c512 9^2 batch 1 / 4 / 18 1.41 / 1.50 /
+    // 1.97, c512 17^2 batch 4 / 18 1.23 / 1.26, c256 -> 512 33^2 1.03 / 1.04.
+    const int P = d.OH * d.OW, NP = d.N * P, K9 = d.C * 9;
     BufferPtr colT = rt.alloc(size_t(NP) * K9 * sizeof(float));
-    launch(rt.kernel("conv_direct_cpu", "im2col_t", options()), {size_t(P), size_t(d.N)}, {1, 1}, d.C, d.H, d.W, x,
-           colT->mem());
+    launch(rt.kernel("conv_direct_cpu", "im2col_t", options()), {size_t(P), size_t(d.N)}, {1, 1}, d.C, d.H, d.W, d.OW,
+           d.stride, d.pad, x, colT->mem());
     BufferPtr g2 = rt.alloc(size_t(d.O) * NP * sizeof(float));
     launch(rt.kernel("conv_direct_cpu", "gather_channels", options()), {size_t(d.O), size_t(d.N)}, {1, 1}, d.O, P, d.N,
            gy, g2->mem());
     GemmDesc g;
     g.M = d.O, g.N = K9, g.K = NP, g.lda = NP, g.ldb = K9, g.ldc = K9;
     gemm_cpu(g, g2->mem(), colT->mem(), gw);
+    return true;
+  }
+  if (d.stride == 2) {
+    BufferPtr xp = phase_split(d.N * d.C, d.H, d.W, d.pad, d.OH, d.OW, x);
+    conv3x3_weight_grad(d, xp->mem(), 4 * phase_plane(d.OH, d.OW), 1, options_s2(), gy, gw);
     return true;
   }
   // In output coordinates (H x W = OH x OW) both pads are the "same" problem on a bordered x.
