@@ -137,10 +137,7 @@ std::atomic<int>& winograd_mode() {
 
 // SEMM_CONV_ROWS=0: always the bordered copy (A/B runs, tests); default: rows read in place.
 std::atomic<int>& rows_mode() {
-  static std::atomic<int> mode{[] {
-    const char* e = std::getenv("SEMM_CONV_ROWS");
-    return e && std::string(e) == "0" ? 0 : 1;
-  }()};
+  static std::atomic<int> mode{detail::env_switch("SEMM_CONV_ROWS")};
   return mode;
 }
 

@@ -2,6 +2,7 @@
 // PyTorch cross-correlation semantics. The differentiable conv2d / conv_transpose2d /
 // conv2d_weight_grad ops are built from exactly these three.
 #pragma once
+#include <cstdlib>
 #include <functional>
 
 #include "host/runtime.h"
@@ -34,6 +35,12 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
 
 // The layout passes around those kernels, exposed for bench_kernels (memory-bound cases).
 namespace detail {
+// The start value of a kernel-choice switch that an environment variable turns off: 0 when `var`
+// is "0", else 1 (the default choice).
+inline int env_switch(const char* var) {
+  const char* e = std::getenv(var);
+  return e && e[0] == '0' && e[1] == '\0' ? 0 : 1;
+}
 // zero-bordered copy of `planes` SH x SW planes for an OH x OW stride-1 3x3 output (offset off)
 BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src);
 // ... its plane stride (floats; slack after the last row for over-reads of up to 32 floats)

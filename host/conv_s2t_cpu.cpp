@@ -13,10 +13,7 @@ namespace detail {
 namespace {
 // SEMM_CONV_S2T=0: never (A/B runs); set_conv_s2t(2): every pad-0 case (tests).
 std::atomic<int>& s2t_mode() {
-  static std::atomic<int> mode{[] {
-    const char* e = std::getenv("SEMM_CONV_S2T");
-    return e && std::string(e) == "0" ? 0 : 1;
-  }()};
+  static std::atomic<int> mode{env_switch("SEMM_CONV_S2T")};
   return mode;
 }
 // Where it runs by default: gradients of at most kMaxC channels on rows of at least kMinW

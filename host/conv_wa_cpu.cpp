@@ -12,10 +12,7 @@ namespace detail {
 namespace {
 // SEMM_CONV_WA=0: never (A/B runs); set_conv_wa(2): every plane of a multiple of 16 pixels (tests).
 std::atomic<int>& wa_mode() {
-  static std::atomic<int> mode{[] {
-    const char* e = std::getenv("SEMM_CONV_WA");
-    return e && std::string(e) == "0" ? 0 : 1;
-  }()};
+  static std::atomic<int> mode{env_switch("SEMM_CONV_WA")};
   return mode;
 }
 // Where it runs by default (8-float devices, the only ones measured): planes of kMaxPixels
@@ -55,12 +52,12 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
   const bool fits = P <= kMaxPixels || (P <= kMaxSmallPixels && long(N) * P <= kMaxBatchPixels && Q >= kMinSmallQ);
   if (mode == 0 || P % 16 != 0 || (mode == 1 && (!fits || rt.simd() != 8))) return false;
   BufferPtr col = rt.alloc(size_t(N) * Q * 9 * P * sizeof(float));
-  const std::string opts =
-      "-DRM=" + std::to_string(kRows) + " -DP=" + std::to_string(P) + " -DFLIP=" + std::to_string(flip);
-  const std::string io = " -DP=" + std::to_string(P) + " -DIH=" + std::to_string(H) + " -DIW=" + std::to_string(W) +
-                         " -DPAD=" + std::to_string(pad) + " -DOWC=" + std::to_string(d.OW) +
-                         " -DS=" + std::to_string(stride);
-  launch(rt.kernel("conv_wa_cpu", "im2col_small", io), {ceil_div(Q, kIm2colChannels), size_t(N)}, {1, 1}, Q,
+  // one build of the file for both kernels of the layer
+  const std::string opts = "-DRM=" + std::to_string(kRows) + " -DP=" + std::to_string(P) +
+                           " -DFLIP=" + std::to_string(flip) + " -DIH=" + std::to_string(H) +
+                           " -DIW=" + std::to_string(W) + " -DPAD=" + std::to_string(pad) +
+                           " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride);
+  launch(rt.kernel("conv_wa_cpu", "im2col_small", opts), {ceil_div(Q, kIm2colChannels), size_t(N)}, {1, 1}, Q,
          kIm2colChannels, x, col->mem());
   rt.set_profile_tag([&] {
     return "N" + std::to_string(N) + " " + std::to_string(Q) + "->" + std::to_string(M) + " " + std::to_string(d.OH) +
