@@ -28,11 +28,19 @@ std::atomic<int>& wa_mode() {
 // encoder, serialised profile): 0.82 + 0.09 ms (im2col) vs the direct kernel's 0.79, stride 2 from
 // 128 to 256 1.21 + 0.1 vs 0.90 + 0.35 (packing), so not there. The results are the same bit for
 // bit (test_fast_kernels), so the choice may depend on the batch and the channels.
+// At 16 floats (2-core AVX-512 Xeon, 12 rows, against the out-channel kernels): c512 4^2 fwd
+// batch 1 / 4 / 18 1.52 / 1.50 / 1.12, input gradient batch 4 1.18 (6 rows), stride 2 from 9^2 batch 4
+// 1.54; 8^2 fwd / input gradient batch 1 0.97 / 0.91, batch 2 0.69 / 0.67, stride 2 from 17^2 (256
+// -> 512) batch 1 / 2 0.99 / 0.67: so there only planes of kMaxPixels.
 constexpr int kMaxPixels = 16, kMaxSmallPixels = 64, kMaxBatchPixels = 128, kMinSmallQ = 256;
 // Register block: kRows out channels x 16 pixels (12 of the 16 ymm registers at 8 floats). Against
 // 6 (c512 4^2, batch 1 / 4 / 18, speed ratios): 3 0.92 / 0.82 / 0.82, 4 1.02 / 0.95 / 0.96, 5 0.93 /
 // 0.94 / 1.02.
 constexpr int kRows = 6;
+// At 16 floats (2-core AVX-512 Xeon, 32 zmm registers; c512 4^2 fwd batch 1 / 18, input gradient
+// batch 1 / 4, stride 2 from 9^2 batch 4, against 6): 12 rows 1.09 / 1.13, 1.22 / 1.24, 1.16; 14 rows
+// 1.02 / 1.25, 1.19 / 1.34, 1.13; 20 rows 1.02 / 1.00, 1.29 / 1.27, 1.02.
+constexpr int kRows16 = 12;
 // im2col_small: in channels per work-item (against 16, same cases: 4 0.96-1.00, 64 0.99-1.06, 512
 // 0.90-1.03)
 constexpr int kIm2colChannels = 16;
@@ -49,11 +57,14 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
   auto& rt = Runtime::get();
   const ConvDesc d = make_conv_desc(N, Q, H, W, M, 3, 3, stride, pad);
   const int P = d.OH * d.OW;
-  const bool fits = P <= kMaxPixels || (P <= kMaxSmallPixels && long(N) * P <= kMaxBatchPixels && Q >= kMinSmallQ);
-  if (mode == 0 || P % 16 != 0 || (mode == 1 && (!fits || rt.simd() != 8))) return false;
+  const bool wide = rt.simd() == 16;
+  const bool fits = P <= kMaxPixels ||
+                    (!wide && P <= kMaxSmallPixels && long(N) * P <= kMaxBatchPixels && Q >= kMinSmallQ);
+  if (mode == 0 || P % 16 != 0 || (mode == 1 && (!fits || (rt.simd() != 8 && !wide)))) return false;
+  const int rows = wide ? kRows16 : kRows;
   BufferPtr col = rt.alloc(size_t(N) * Q * 9 * P * sizeof(float));
   // one build of the file for both kernels of the layer
-  const std::string opts = "-DRM=" + std::to_string(kRows) + " -DP=" + std::to_string(P) +
+  const std::string opts = "-DRM=" + std::to_string(rows) + " -DP=" + std::to_string(P) +
                            " -DFLIP=" + std::to_string(flip) + " -DIH=" + std::to_string(H) +
                            " -DIW=" + std::to_string(W) + " -DPAD=" + std::to_string(pad) +
                            " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride);
@@ -64,7 +75,7 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
            "x" + std::to_string(d.OW) + (flip ? " bwd_data" : stride == 2 ? " s2" : "") +
            " gflop=" + std::to_string(2e-9 * 9 * N * Q * M * P);
   });
-  launch(rt.kernel("conv_wa_cpu", "conv3x3_wa", opts), {ceil_div(M, kRows), size_t(N) * (P / 16)}, {1, 1}, M, Q,
+  launch(rt.kernel("conv_wa_cpu", "conv3x3_wa", opts), {ceil_div(M, rows), size_t(N) * (P / 16)}, {1, 1}, M, Q,
          col->mem(), w, out);
   return true;
 }

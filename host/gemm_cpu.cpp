@@ -19,12 +19,12 @@
 //   as long contiguous runs. A tall, narrow problem (few panels, M >= 4 N) is solved as
 //   C^T = op(B)^T op(A)^T with a transposed store. A single row block with B not transposed
 //   reads B in place (no reuse to win).
-//   8-float devices, fused: the work-item packs its panels into __local memory (-DLPANEL build)
-//   instead of a global scratch slot, and runs every row block against them (one group; A then
-//   streams from L3 when it exceeds the L2 budget). PoCL's CPU driver gives each thread one local
-//   area, reused by every work-group it runs, so the packed copy stays in that core's cache and is
-//   never written back to memory; and there is no scratch, so one launch covers all panels of a
-//   K chunk.
+//   Fused on 8-float devices (16-float ones: up to 512 rows): the work-item packs its panels into
+//   __local memory (-DLPANEL build) instead of a global scratch slot, and runs every row block
+//   against them (one group; A then streams from L3 when it exceeds the L2 budget). PoCL's CPU
+//   driver gives each thread one local area, reused by every work-group it runs, so the packed
+//   copy stays in that core's cache and is never written back to memory; and there is no scratch,
+//   so one launch covers all panels of a K chunk.
 //   Kernel arguments are sticky on the shared cl_kernel: every launch sets all of them.
 #include <algorithm>
 #include <cstdlib>
@@ -55,7 +55,9 @@ constexpr double kTile4Speed = 0.95;
 // Its K loop is unrolled 4 times (-DKU=4). In-run alternation against no unrolling, 2 runs of
 // the bench_kernels GEMM table (speed ratios, 2-core Zen 3): 256^3 1.07-1.21, 512^3 1.05-1.14,
 // 1024^3 1.15-1.19, 2048^3 0.99-1.11, the convolution shapes 0.98-1.24; 2 and 8 measured the same
-// as 4. The 16-float tiles stay rolled (not measured there).
+// as 4. The 16-float tiles too (2-core AVX-512 Xeon, 2 alternations): 1024^3 0.98-1.03, 2048^3
+// 1.00-1.02, m128 n16384 k1152 1.00-1.04, m512 n256 k4608 1.01-1.18, m64 n65536 k576 1.03-1.53,
+// m256 n4096 k2304 1.04-1.06.
 constexpr double kTile8Speed = 0.9;  // 8 x 48 relative to 12 x 32 on unpadded work (bench_kernels)
 constexpr int kPK = 256;       // k rows per packing work-item, one block (PK)
 constexpr int kPR = 8;         // k rows per packing work-item, all blocks (PR)
@@ -79,7 +81,11 @@ constexpr size_t kFusedBpBudget = size_t(8) << 20;  // bytes of B panels per fus
 // 0.88-0.93), so LPANEL runs one group, A streaming from L3, against the L2-sized groups of global
 // panels (5 runs): 1024^3 1.01-1.07, 2048^3 1.03-1.15, m512 n256 k4608 1.06-1.14, m512 n4096
 // k4608 0.98-1.11; an A chunk of 8.4 MB (m4096 n2048 k1024) 1.08, 16.8 MB 1.01, 33.6 MB (past
-// the 32 MiB L3) 0.85, hence kLocalPanelAMax. Not measured on 16-float devices: 8-float only.
+// the 32 MiB L3) 0.85, hence kLocalPanelAMax. On 16-float devices (2-core AVX-512 Xeon, 2 MiB L2)
+// only up to kLocalPanelMaxM16 rows: m32 n65536 k288 1.28, m128 n4096 k1152 1.11, m256 n4096 k2304
+// 1.06-1.09, m512 n4096 k4608 1.07, m512 n256 k4608 (solved as C^T, 256 rows) 1.05-1.08, m64 n65536
+// k576 0.99-1.00, 512^3 1.04; but 1024^3 0.94-1.00, 2048^3 0.91-0.99.
+constexpr int kLocalPanelMaxM16 = 512;
 constexpr size_t kLocalPanelMax = size_t(256) << 10;  // bytes of __local panels, at most (and half the device's)
 constexpr size_t kLocalPanelAMax = size_t(8) << 20;   // bytes of a packed A chunk, at most (and half the L3)
 constexpr size_t kBpBudget = size_t(1) << 20;       // bytes of packed B per N chunk (separate packing)
@@ -90,7 +96,7 @@ constexpr int kSplitMax = 16;
 
 // the build options of a tile, made once (every GEMM call looks its kernels up by them)
 const std::string& options(const Tile& t) {
-  static const std::string o12 = "-DRM=12 -DVN=2", o8 = "-DRM=8 -DVN=3", o6 = "-DRM=6 -DVN=1 -DKU=4",
+  static const std::string o12 = "-DRM=12 -DVN=2 -DKU=4", o8 = "-DRM=8 -DVN=3 -DKU=4", o6 = "-DRM=6 -DVN=1 -DKU=4",
                            o4 = "-DRM=4 -DVN=1 -DKU=4";
   return t.rm == kTile4.rm ? o4 : t.rm == kTile6.rm ? o6 : t.rm == kTile8.rm ? o8 : o12;
 }
@@ -170,7 +176,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   const size_t a_chunk_bytes = size_t(mblocks) * rm * std::max(kc_even, 1) * sizeof(float);
   const size_t lp_bytes = size_t(pcount) * kc_even * nb * sizeof(float);
   const size_t lp_a_max = rt.l3_bytes() ? std::min(kLocalPanelAMax, rt.l3_bytes() / 2) : kLocalPanelAMax;
-  const bool lpanel = fused && rt.simd() == 8 && K > 0 && a_chunk_bytes <= lp_a_max &&
+  const bool lpanel = fused && (rt.simd() == 8 || M <= kLocalPanelMaxM16) && K > 0 && a_chunk_bytes <= lp_a_max &&
                       lp_bytes <= std::min(kLocalPanelMax, rt.info().local_mem / 2);
   // Otherwise row-block groups whose packed A fits the budget, of even size.
   const int group_max =
