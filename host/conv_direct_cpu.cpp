@@ -34,7 +34,8 @@ struct Shape {
   int wino_ro, wino_vt;  // Winograd GEMM block: out channels x vectors of 16 tiles
   int wino4_vt;          // ... F(4x4): vectors (its transformed input is 36 x C x 16 vt floats)
   int wino4g_ro;         // F(4x4) weight gradient: out channels per block (x 16 in channels)
-  int wino_min_c;      // Winograd from this many in channels ...
+  int wino_min_c;      // Winograd F(2x2) from this many in channels ...
+  int wino4_min_c;     // ... F(4x4) from this many ...
   long wino_min_pixels;  // ... and output pixels (N x H x W; see kWinoMinTW)
   bool rows;           // conv3x3_rows (rows read in place) where rows_in_place allows
   int bw_rw;           // backward weight: out channels per work-item (cl/conv_direct_cpu.cl, RW)
@@ -43,15 +44,17 @@ struct Shape {
 // At 8 floats Winograd also takes 32 channels and batch-1 32^2 layers (best of 8, GFLOP/s against
 // the default of 16 floats' thresholds: fwd c32 256^2 116-153 vs 98-126, c128 32^2 149-150 vs
 // 81-131, c256 32^2 126-132 vs 81-134); 6 x 1 blocks beat 3 x 2 (c128 64^2 b4 212-215 vs 152).
-// At 8 floats the stride-1 forward of a single image stays on the direct kernel (in-run
-// alternation, 3 runs, direct speed / out-channel speed): c512 8^2 1.09-1.38, c256 16^2
-// 1.16-1.18; with 4 images the out-channel kernel wins (0.90-0.92 and 0.94-1.09).
-// F(4x4) at 16 floats takes 2 vectors, not 4 (not measured: no AVX-512 machine since it was
-// written): at 4, a 128-channel job's transformed input (1.2 MB) would outgrow a 1 MiB L2.
+// At 8 floats a single image's stride-1 forward stays direct (3 in-run alternations, direct / out-
+// channel speed: c512 8^2 1.09-1.38, c256 16^2 1.16-1.18; 4 images: 0.90-0.92, 0.94-1.09).
 // F(4x4) weight gradient: 6 x 16 at 8 floats (12 ymm accumulators; 0.93-1.56x, typically 1.1x, as
-// fast as 4 x 16 in 3 in-run alternations; 2 and 8 slower than 4), 12 x 16 at 16 (not measured).
-constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 2, 12, 64, 4096, true, 3};
-constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 1, 6, 32, 1024, false, 4};
+// fast as 4 x 16 in 3 alternations; 2 and 8 slower than 4). At 16 floats (2-core AVX-512
+// Xeon, speed ratios): F(4x4) from 32 channels (c32 256^2 against the out-channel kernel: fwd
+// batch 1 / 4 / 18 1.87 / 1.56 / 1.29, bwd data 1.88 / 1.55), F(2x2) from 64 (157-191 vs 222 GFLOP/s
+// there); 2 vectors of tiles (4: c128 64^2 0.77, c256 32^2 0.60-0.65, a job's transformed input
+// outgrowing half the L2); weight gradient 12 x 16 (6 0.89-1.11, 16 0.92-1.17, 24 0.81-1.01);
+// batch-1 32^2 layers direct (F(4x4) there 0.62-1.13).
+constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 2, 12, 64, 32, 4096, true, 3};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 1, 6, 32, 32, 1024, false, 4};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
 // Backward weight: pixel chunks whose gy and x rows (all channels) take this many bytes, and at
@@ -151,9 +154,9 @@ int wino_conv_kind(int N, int INC, int H, int W, int spad) {
   if (mode == 2) return 2;
   if (mode == 3) return four ? 4 : 0;
   const Shape& sh = shape();
-  if (INC < sh.wino_min_c || long(N) * H * W < sh.wino_min_pixels) return 0;
-  if (four && mode == 1 && W >= kWino4MinW) return 4;
-  return W / 2 >= kWinoMinTW ? 2 : 0;
+  if (long(N) * H * W < sh.wino_min_pixels) return 0;
+  if (four && mode == 1 && W >= kWino4MinW && INC >= sh.wino4_min_c) return 4;
+  return INC >= sh.wino_min_c && W / 2 >= kWinoMinTW ? 2 : 0;
 }
 bool wino_grad_applies(int N, int C, int O, int H, int W) {
   const int mode = winograd_mode().load();
@@ -277,7 +280,8 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
   const std::string opts = "-DRP=" + std::to_string(sh.oc_rp) + " -DVN=" + std::to_string(sh.oc_vn) + " -DW=" +
                            std::to_string(OW) + " -DS=" + std::to_string(stride) + " -DSW=" + std::to_string(SW);
   // Stride 2 from rows of at least kOcPrefetchMinSW floats: the input prefetched kOcPrefetchCols
-  // columns ahead (cl/conv_ocvec_cpu.cl, PFX); measured on 8-float devices only, so there only.
+  // columns ahead (cl/conv_ocvec_cpu.cl, PFX); 8-float devices only (AVX-512 Xeon: c32 257^2
+  // 0.81-0.87, c64 129^2 1.00, c128 65^2 1.03; its 8 x 2 tiles beat 16 x 1 and 4 x 4 but at c32).
   const std::string pfx = rt.simd() == 8 && stride == 2 && SW >= kOcPrefetchMinSW
                               ? " -DPFX=" + std::to_string(kOcPrefetchCols)
                               : "";

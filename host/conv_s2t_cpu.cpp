@@ -28,7 +28,9 @@ constexpr int kMaxC = 64, kMinW = 96;
 // 3 (12 ymm accumulators) against the out-channel kernel, c32 257^2 / c64 129^2 batch 4: 1.21-1.31;
 // 16 x 2 0.95-1.08, 8 x 4 1.00-1.03, 8 x 6 0.86-0.90 (spills). Segments of a row in one
 // work-item: a whole row beat 1 (0.71-0.90 of it) and 3 (0.91-0.96). At 16 floats 16 x 12 (24 of
-// 32 zmm registers; not measured: no AVX-512 machine).
+// 32 zmm registers; 2-core AVX-512 Xeon, c32 257^2 batch 4, c64 129^2 batch 4 / 18, against 12:
+// 6 0.88-0.90, 8 1.01-1.05, 14 0.90-1.06); there c128 -> 256 65^2 runs as fast as GEMM + col2im
+// (1.01 / 1.00 at batch 4 / 18), so kMaxC stays.
 constexpr int kPixels = 16, kBlock8 = 3, kBlock16 = 12;
 size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
