@@ -69,6 +69,12 @@ constexpr int kMinKC = 512;
 // n16384 k576 69-101 vs 70-96; slower with few panels (m512 n64 k4608 52-68 vs 75-93, m256 n1024
 // k2304 75-110 vs 103-155) or many rows (2048^3 109-126 vs 123-167).
 constexpr int kSmallMKC = 256, kSmallMMax = 256, kSmallMMinN = 4096;
+// The same on 16-float devices with chunks of kSmallMKC16 up to kSmallMMax16 rows (2-core AVX-512
+// Xeon, in-run alternation against L2-sized chunks, speed ratios, chunks of 128 / 288): m64 n16384
+// k576 1.36 / 1.29, m64 n65536 k576 1.30 / 1.35, m128 n16384 k1152 1.06 / 1.12, m128 n65536 k1152
+// 1.04 / 1.13, m256 n4096 k2304 0.92 / 0.99; 192 and 384 against 288 0.98-1.04 and 0.98-1.00;
+// from 256 columns (m512 n64 k4608 as C^T, m128 n1024 k1152) 0.76-0.93, so not there.
+constexpr int kSmallMKC16 = 288, kSmallMMax16 = 128;
 constexpr size_t kL2Ref = size_t(2) << 20;          // the L2 the constants here were tuned on
 constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept hot per core (of kL2Ref)
 constexpr size_t kFusedMinPanels = 16;              // fused packing needs this many (panel, batch) items
@@ -166,9 +172,11 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   int kc_cap = std::max(kMinKC, int(double(kMaxKC) * 32 / nb * l2s));
   // 6 x 16 tile, few rows, many panels (the convolution shapes): panels of at most kSmallMKC k's,
   // half of a 32 KiB L1, so a panel stays in L1 across its row blocks.
-  const bool small_m = nb == kTile6.nb && M <= kSmallMMax && N >= kSmallMMinN;
-  if (small_m) kc_cap = kSmallMKC;
-  const size_t kc_min = small_m ? kSmallMKC : kMinKC;
+  const bool narrow = nb == kTile6.nb;  // the 8-float tile
+  const bool small_m = M <= (narrow ? kSmallMMax : kSmallMMax16) && N >= kSmallMMinN;
+  const int small_kc = narrow ? kSmallMKC : kSmallMKC16;
+  if (small_m) kc_cap = small_kc;
+  const size_t kc_min = small_m ? small_kc : kMinKC;
   const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(kc_min, a_budget / a_row_bytes)));
   const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
   const int kc_even = int(cdiv(size_t(K), size_t(nk)));
