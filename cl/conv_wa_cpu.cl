@@ -12,6 +12,7 @@
 //   w:   FLIP 0: the forward weight (M, Q, 3, 3), A(m, q*9 + t) = w[m][q][t];
 //        FLIP 1: a forward weight (Q, M, 3, 3) for the input gradient, A(m, q*9 + t) = w[q][m][8 - t];
 //   y:   (N, M, P).
+// -DPFQ=n (FLIP only): prefetch the weights n in channels ahead (host/conv_wa_cpu.cpp says where).
 #ifndef RM
 #define RM 6
 #endif
@@ -38,6 +39,14 @@ void conv3x3_wa(int M, int Q, __global const float* col, __global const float* w
   for (int r = 0; r < RM; ++r) acc[r] = (float16)(0.f);
   for (int q = 0; q < Q; ++q, b += 9 * P) {
     __global const float* wq = w + (long)q * (FLIP ? M * 9 : 9);
+#if defined(PFQ) && FLIP
+    {  // the rows of in channel q + PFQ (RM x 9 floats, M x 9 floats on): no hardware prefetcher
+       // follows a jump of 18 KB per in channel
+      __global const float* pf = w + (long)min(q + PFQ, Q - 1) * M * 9 + ro[0];
+#pragma unroll
+      for (int l = 0; l < RM * 9 + 16; l += 16) __builtin_prefetch(pf + l, 0, 3);
+    }
+#endif
 #pragma unroll
     for (int t = 0; t < 9; ++t) {
       const float16 bv = vload16(0, b + t * P);

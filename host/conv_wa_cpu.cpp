@@ -41,6 +41,10 @@ constexpr int kRows = 6;
 // batch 1 / 4, stride 2 from 9^2 batch 4, against 6): 12 rows 1.09 / 1.13, 1.22 / 1.24, 1.16; 14 rows
 // 1.02 / 1.25, 1.19 / 1.34, 1.13; 20 rows 1.02 / 1.00, 1.29 / 1.27, 1.02.
 constexpr int kRows16 = 12;
+// The input gradient's weights prefetched kPrefetchQ16 in channels ahead at 16 floats (same Xeon,
+// c512 4^2 batch 1 / 4 / 18, against none): 1 1.05 / 1.07 / 1.04, 2 1.13 / 1.14 / 1.14, 4 1.07 /
+// 1.15 / 1.17; 3 and 8 against 2 0.98-1.02. Not measured at 8 floats, so not there.
+constexpr int kPrefetchQ16 = 2;
 // im2col_small: in channels per work-item (against 16, same cases: 4 0.96-1.00, 64 0.99-1.06, 512
 // 0.90-1.03)
 constexpr int kIm2colChannels = 16;
@@ -67,7 +71,8 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
   const std::string opts = "-DRM=" + std::to_string(rows) + " -DP=" + std::to_string(P) +
                            " -DFLIP=" + std::to_string(flip) + " -DIH=" + std::to_string(H) +
                            " -DIW=" + std::to_string(W) + " -DPAD=" + std::to_string(pad) +
-                           " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride);
+                           " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride) +
+                           (wide && flip ? " -DPFQ=" + std::to_string(kPrefetchQ16) : "");
   launch(rt.kernel("conv_wa_cpu", "im2col_small", opts), {ceil_div(Q, kIm2colChannels), size_t(N)}, {1, 1}, Q,
          kIm2colChannels, x, col->mem());
   rt.set_profile_tag([&] {
