@@ -96,11 +96,15 @@ void pack_w_oc(int INC, int OUTC, int flip, __global const float* w, __global fl
   }
   const int ci = get_global_id(1);
   if (ci >= INC) return;
-  for (int j = 0; j < OBW; ++j) {
-    const int oc = ob * OBW + j;
+  // tap-major, so the stores run along the packed rows: against out-channel-major (2-core
+  // AVX-512 Xeon, bwd data speed ratios) c512 8^2 batch 1 / 4 1.20 / 1.07, c256 16^2 1.05; the
+  // packing itself 0.89 -> 0.45 ms per call at c512
 #pragma unroll
-    for (int t = 0; t < 9; ++t) o[(ci * 9 + t) * OBW + j] = oc < OUTC ? w[((long)ci * OUTC + oc) * 9 + 8 - t] : 0.f;
-  }
+  for (int t = 0; t < 9; ++t)
+    for (int j = 0; j < OBW; ++j) {
+      const int oc = ob * OBW + j;
+      o[(ci * 9 + t) * OBW + j] = oc < OUTC ? w[((long)ci * OUTC + oc) * 9 + 8 - t] : 0.f;
+    }
 }
 
 // Work-item (pixel tile, ob, n): tiles fastest, so consecutive work-items share the block's
