@@ -4,8 +4,9 @@
 // channels) that cost as much as a 4 x 4 layer's arithmetic; here only the input is rearranged
 // (im2col: 9 x its size, 1.2 MB for 512 channels of 4 x 4 at batch 4).
 //
-// Work-item: RM out channels (rows of A, broadcast) x 16 output pixels of one image (a float16 of
-// col per k), RM float16 accumulators. Per k: one float16 load of col, RM broadcasts, RM FMAs.
+// Work-item: RM out channels (rows of A, broadcast) x 16 VB output pixels of one image (VB float16s
+// of col per k), RM x VB float16 accumulators. Per k: VB float16 loads of col, RM broadcasts, RM VB
+// FMAs.
 // Every output sums its products in the order k = q * 9 + t from 0, as the out-channel and direct
 // kernels do, so the results are the same bit for bit.
 //   col: the columns of the input (N, 9Q, P), P = OH * OW a multiple of 16 (-DP), any stride;
@@ -22,21 +23,26 @@
 #ifndef FLIP
 #define FLIP 0
 #endif
+#ifndef VB
+#define VB 1
+#endif
 
 // Work-item (row block, pixel block): row blocks fastest, so consecutive work-items on a thread
 // read the same 16 columns of col (9Q x 64 bytes) from L2 while A streams.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void conv3x3_wa(int M, int Q, __global const float* col, __global const float* w, __global float* y) {
   const int mb = get_global_id(0), pb = get_global_id(1);
-  const int n = pb / (P / 16), p0 = (pb % (P / 16)) * 16, m0 = mb * RM;
+  const int n = pb / (P / (16 * VB)), p0 = (pb % (P / (16 * VB))) * 16 * VB, m0 = mb * RM;
   __global const float* b = col + (long)n * Q * 9 * P + p0;
   // row r's offset in w (rows past M read row M - 1 and are not stored)
   long ro[RM];
 #pragma unroll
   for (int r = 0; r < RM; ++r) ro[r] = (long)min(m0 + r, M - 1) * (FLIP ? 9 : Q * 9);
-  float16 acc[RM];
+  float16 acc[RM][VB];
 #pragma unroll
-  for (int r = 0; r < RM; ++r) acc[r] = (float16)(0.f);
+  for (int r = 0; r < RM; ++r)
+#pragma unroll
+    for (int v = 0; v < VB; ++v) acc[r][v] = (float16)(0.f);
   for (int q = 0; q < Q; ++q, b += 9 * P) {
     __global const float* wq = w + (long)q * (FLIP ? M * 9 : 9);
 #if defined(PFQ) && FLIP
@@ -49,15 +55,23 @@ void conv3x3_wa(int M, int Q, __global const float* col, __global const float* w
 #endif
 #pragma unroll
     for (int t = 0; t < 9; ++t) {
-      const float16 bv = vload16(0, b + t * P);
+      float16 bv[VB];
 #pragma unroll
-      for (int r = 0; r < RM; ++r) acc[r] = fma((float16)(wq[ro[r] + (FLIP ? 8 - t : t)]), bv, acc[r]);
+      for (int v = 0; v < VB; ++v) bv[v] = vload16(v, b + t * P);
+#pragma unroll
+      for (int r = 0; r < RM; ++r) {
+        const float16 a = (float16)(wq[ro[r] + (FLIP ? 8 - t : t)]);
+#pragma unroll
+        for (int v = 0; v < VB; ++v) acc[r][v] = fma(a, bv[v], acc[r][v]);
+      }
     }
   }
   __global float* out = y + ((long)n * M + m0) * P + p0;
 #pragma unroll
   for (int r = 0; r < RM; ++r)
-    if (m0 + r < M) vstore16(acc[r], 0, out + (long)r * P);
+    if (m0 + r < M)
+#pragma unroll
+      for (int v = 0; v < VB; ++v) vstore16(acc[r][v], v, out + (long)r * P);
 }
 
 // col (N, 9Q, P) = the 3x3 columns of x (N, Q, IH, IW; zero pad PAD, stride S) for an OH x OWC

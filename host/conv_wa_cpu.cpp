@@ -45,6 +45,14 @@ constexpr int kRows16 = 12;
 // c512 4^2 batch 1 / 4 / 18, against none): 1 1.05 / 1.07 / 1.04, 2 1.13 / 1.14 / 1.14, 4 1.07 /
 // 1.15 / 1.17; 3 and 8 against 2 0.98-1.02. Not measured at 8 floats, so not there.
 constexpr int kPrefetchQ16 = 2;
+// 8 x 8 planes at 16 floats: a work-item takes the whole plane (4 vectors) x kWholeRows16 out
+// channels (24 zmm accumulators), where 12 x 16 pixels lost to the out-channel kernels (0.67-0.97).
+// Against them (speed ratios): c512 fwd batch 1 / 2 / 4 1.31-1.38 / 1.11 / 1.02, input gradient
+// batch 1 / 2 / 4 1.25 / 0.99 / 0.88, stride 2 from 17^2 (256 -> 512) batch 1 1.33, c256 fwd batch 1
+// / 2 1.24 / 1.16, c128 1.01-1.13; 16^2 0.50. 7 rows 0.73-1.09, 2 vectors x 6 / 8 / 10 rows
+// 0.90-1.15 / 0.89-0.92 / 0.97-1.09, 4 vectors x 4 rows 1.12-1.24. So from 256 in channels, the
+// forward at batch 1-2 and the input gradient at batch 1.
+constexpr int kWholePixels16 = 64, kWholeRows16 = 6;
 // im2col_small: in channels per work-item (against 16, same cases: 4 0.96-1.00, 64 0.99-1.06, 512
 // 0.90-1.03)
 constexpr int kIm2colChannels = 16;
@@ -62,16 +70,19 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
   const ConvDesc d = make_conv_desc(N, Q, H, W, M, 3, 3, stride, pad);
   const int P = d.OH * d.OW;
   const bool wide = rt.simd() == 16;
-  const bool fits = P <= kMaxPixels ||
-                    (!wide && P <= kMaxSmallPixels && long(N) * P <= kMaxBatchPixels && Q >= kMinSmallQ);
+  // 16 floats: whole 8 x 8 planes per work-item (kWholeRows16 rows x 4 vectors), or 16 pixels
+  const bool whole = wide && P % kWholePixels16 == 0;
+  const bool small = P <= kMaxSmallPixels && long(N) * P <= (wide && flip ? kMaxBatchPixels / 2 : kMaxBatchPixels) &&
+                     Q >= kMinSmallQ && (!wide || P == kWholePixels16);
+  const bool fits = P <= kMaxPixels || small;
   if (mode == 0 || P % 16 != 0 || (mode == 1 && (!fits || (rt.simd() != 8 && !wide)))) return false;
-  const int rows = wide ? kRows16 : kRows;
+  const int rows = whole ? kWholeRows16 : wide ? kRows16 : kRows, vb = whole ? kWholePixels16 / 16 : 1;
   BufferPtr col = rt.alloc(size_t(N) * Q * 9 * P * sizeof(float));
   // one build of the file for both kernels of the layer
   const std::string opts = "-DRM=" + std::to_string(rows) + " -DP=" + std::to_string(P) +
                            " -DFLIP=" + std::to_string(flip) + " -DIH=" + std::to_string(H) +
                            " -DIW=" + std::to_string(W) + " -DPAD=" + std::to_string(pad) +
-                           " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride) +
+                           " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride) + " -DVB=" + std::to_string(vb) +
                            (wide && flip ? " -DPFQ=" + std::to_string(kPrefetchQ16) : "");
   launch(rt.kernel("conv_wa_cpu", "im2col_small", opts), {ceil_div(Q, kIm2colChannels), size_t(N)}, {1, 1}, Q,
          kIm2colChannels, x, col->mem());
@@ -80,7 +91,7 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
            "x" + std::to_string(d.OW) + (flip ? " bwd_data" : stride == 2 ? " s2" : "") +
            " gflop=" + std::to_string(2e-9 * 9 * N * Q * M * P);
   });
-  launch(rt.kernel("conv_wa_cpu", "conv3x3_wa", opts), {ceil_div(M, rows), size_t(N) * (P / 16)}, {1, 1}, M, Q,
+  launch(rt.kernel("conv_wa_cpu", "conv3x3_wa", opts), {ceil_div(M, rows), size_t(N) * (P / (16 * vb))}, {1, 1}, M, Q,
          col->mem(), w, out);
   return true;
 }
