@@ -488,11 +488,12 @@ TEST_CASE("direct 3x3 convolutions match a double-precision reference") {
 // out-channel and the direct kernels on small planes, forward (stride 1 and 2) and input gradient.
 TEST_CASE("small planes give the same bits on every 3x3 kernel") {
   std::mt19937 g(91);
-  SimdScope scope(8);
   const int was_w = detail::set_conv_winograd(0), was_oc = detail::set_conv_oc(1), was_wa = detail::set_conv_wa(1);
+  for (int simd : {8, 16})  // (at 16 floats 8 x 8 planes take whole-plane work-items)
   for (const ConvCase& c : std::vector<ConvCase>{{3, 17, 13, 4, 4}, {2, 9, 20, 6, 6, 0}, {1, 24, 7, 8, 8},
                                                  {2, 9, 20, 9, 9, 0, 2}, {1, 6, 7, 17, 17, 0, 2}})
     for (Pass p : {Pass::Fwd, Pass::BwdData}) {
+      SimdScope scope(simd);
       if (c.stride == 2 && p == Pass::BwdData) continue;  // (the forward only)
       const ConvDesc d = conv_desc(c);
       const size_t nx = size_t(c.N) * c.C * c.H * c.W, ny = size_t(c.N) * c.O * d.OH * d.OW;
@@ -509,7 +510,8 @@ TEST_CASE("small planes give the same bits on every 3x3 kernel") {
           REQUIRE(conv2d_backward_data_direct_cpu(d, in->mem(), w->mem(), out->mem()));
         outs.push_back(download(out, nout));
       }
-      INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pass=" << int(p));
+      INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pass=" << int(p)
+                << " simd " << simd);
       CHECK(std::memcmp(outs[0].data(), outs[1].data(), nout * sizeof(float)) == 0);
       CHECK(std::memcmp(outs[0].data(), outs[2].data(), nout * sizeof(float)) == 0);
     }
