@@ -32,7 +32,7 @@ struct Shape {
   int oc_rp, oc_vn;    // out-channel kernel: pixels x oc_vn float16 vectors of out channels
   int oc_fwd_min_n;    // ... in the stride-1 forward from this many images
   int wino_ro, wino_vt;  // Winograd GEMM block: out channels x vectors of 16 tiles
-  int wino4_vt;          // ... F(4x4): vectors (its transformed input is 36 x C x 16 vt floats)
+  int wino4_ro, wino4_vt;  // ... F(4x4) (its transformed input is 36 x C x 16 vt floats)
   int wino4g_ro;         // F(4x4) weight gradient: out channels per block (x 16 in channels)
   int wino_min_c;      // Winograd F(2x2) from this many in channels ...
   int wino4_min_c;     // ... F(4x4) from this many ...
@@ -47,14 +47,13 @@ struct Shape {
 // At 8 floats a single image's stride-1 forward stays direct (3 in-run alternations, direct / out-
 // channel speed: c512 8^2 1.09-1.38, c256 16^2 1.16-1.18; 4 images: 0.90-0.92, 0.94-1.09).
 // F(4x4) weight gradient: 6 x 16 at 8 floats (12 ymm accumulators; 0.93-1.56x, typically 1.1x, as
-// fast as 4 x 16 in 3 alternations; 2 and 8 slower than 4). At 16 floats (2-core AVX-512
-// Xeon, speed ratios): F(4x4) from 32 channels (c32 256^2 against the out-channel kernel: fwd
-// batch 1 / 4 / 18 1.87 / 1.56 / 1.29, bwd data 1.88 / 1.55), F(2x2) from 64 (157-191 vs 222 GFLOP/s
-// there); 2 vectors of tiles (4: c128 64^2 0.77, c256 32^2 0.60-0.65, a job's transformed input
-// outgrowing half the L2); weight gradient 12 x 16 (6 0.89-1.11, 16 0.92-1.17, 24 0.81-1.01);
-// batch-1 32^2 layers direct (F(4x4) there 0.62-1.13).
-constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 2, 12, 64, 32, 4096, true, 3};
-constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 1, 6, 32, 32, 1024, false, 4};
+// fast as 4 x 16 in 3 alternations; 2 and 8 slower than 4). At 16 floats (2-core AVX-512 Xeon,
+// speed ratios; README, "16-float devices"): F(4x4) from 32 channels (c32 256^2 1.29-1.88 against
+// the out-channel kernel), F(2x2) from 64; F(4x4) blocks of 8 out channels x 2 tile vectors (against
+// 6 x 2 0.93-1.08, mostly 1.04-1.07; 12 x 2 0.94-1.12; 3 or 4 vectors 0.60-1.08); its weight
+// gradient 12 x 16 (6, 16, 24: 0.81-1.17); batch-1 32^2 layers direct (F(4x4) there 0.62-1.13).
+constexpr Shape kShape16{8, 6, 2, 8, 2, 1, 6, 4, 8, 2, 12, 64, 32, 4096, true, 3};
+constexpr Shape kShape8{6, 4, 1, 4, 1, 2, 6, 1, 6, 1, 6, 32, 32, 1024, false, 4};
 const Shape& shape() { return Runtime::get().simd() == 8 ? kShape8 : kShape16; }
 constexpr size_t kL2Budget = size_t(1) << 20;  // bytes a core keeps hot across work-items
 // Backward weight: pixel chunks whose gy and x rows (all channels) take this many bytes, and at
@@ -398,7 +397,7 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   const Shape& sh = shape();
   if (kind == 4) {
     const char* what = flip == 1 ? " bwd_data (Winograd 4x4)" : " (Winograd 4x4)";
-    detail::conv3x3_winograd4({N, INC, OUTC, H, W, src, SH, SW, spad, w, flip, out, sh.wino_ro, sh.wino4_vt,
+    detail::conv3x3_winograd4({N, INC, OUTC, H, W, src, SH, SW, spad, w, flip, out, sh.wino4_ro, sh.wino4_vt,
                                kWinoItems, [&] { tag_conv(N, INC, OUTC, H, W, what); }});
     return true;
   }
