@@ -31,7 +31,8 @@ std::atomic<int>& wa_mode() {
 // At 16 floats (2-core AVX-512 Xeon, 12 rows, against the out-channel kernels): c512 4^2 fwd
 // batch 1 / 4 / 18 1.52 / 1.50 / 1.12, input gradient batch 4 1.18 (6 rows), stride 2 from 9^2 batch 4
 // 1.54; 8^2 fwd / input gradient batch 1 0.97 / 0.91, batch 2 0.69 / 0.67, stride 2 from 17^2 (256
-// -> 512) batch 1 / 2 0.99 / 0.67: so there only planes of kMaxPixels.
+// -> 512) batch 1 / 2 0.99 / 0.67: so 16-pixel work-items only onto planes of kMaxPixels there
+// (8 x 8 planes: whole-plane work-items, below).
 constexpr int kMaxPixels = 16, kMaxSmallPixels = 64, kMaxBatchPixels = 128, kMinSmallQ = 256;
 // Register block: kRows out channels x 16 pixels (12 of the 16 ymm registers at 8 floats). Against
 // 6 (c512 4^2, batch 1 / 4 / 18, speed ratios): 3 0.92 / 0.82 / 0.82, 4 1.02 / 0.95 / 0.96, 5 0.93 /
@@ -52,7 +53,7 @@ constexpr int kPrefetchQ16 = 2;
 // / 2 1.24 / 1.16, c128 1.01-1.13; 16^2 0.50. 7 rows 0.73-1.09, 2 vectors x 6 / 8 / 10 rows
 // 0.90-1.15 / 0.89-0.92 / 0.97-1.09, 4 vectors x 4 rows 1.12-1.24. So from 256 in channels, the
 // forward at batch 1-2 and the input gradient at batch 1.
-constexpr int kWholePixels16 = 64, kWholeRows16 = 6;
+constexpr int kWholePixels16 = 64, kWholeRows16 = 6, kMaxBatchPixelsFlip16 = 64;
 // im2col_small: in channels per work-item (against 16, same cases: 4 0.96-1.00, 64 0.99-1.06, 512
 // 0.90-1.03)
 constexpr int kIm2colChannels = 16;
@@ -72,8 +73,9 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
   const bool wide = rt.simd() == 16;
   // 16 floats: whole 8 x 8 planes per work-item (kWholeRows16 rows x 4 vectors), or 16 pixels
   const bool whole = wide && P % kWholePixels16 == 0;
-  const bool small = P <= kMaxSmallPixels && long(N) * P <= (wide && flip ? kMaxBatchPixels / 2 : kMaxBatchPixels) &&
-                     Q >= kMinSmallQ && (!wide || P == kWholePixels16);
+  const long batch_max = wide && flip ? kMaxBatchPixelsFlip16 : kMaxBatchPixels;
+  const bool small =
+      P <= kMaxSmallPixels && long(N) * P <= batch_max && Q >= kMinSmallQ && (!wide || P == kWholePixels16);
   const bool fits = P <= kMaxPixels || small;
   if (mode == 0 || P % 16 != 0 || (mode == 1 && (!fits || (rt.simd() != 8 && !wide)))) return false;
   const int rows = whole ? kWholeRows16 : wide ? kRows16 : kRows, vb = whole ? kWholePixels16 / 16 : 1;
@@ -82,7 +84,8 @@ bool conv3x3_wa(int N, int Q, int H, int W, int pad, int stride, int M, cl_mem x
   const std::string opts = "-DRM=" + std::to_string(rows) + " -DP=" + std::to_string(P) +
                            " -DFLIP=" + std::to_string(flip) + " -DIH=" + std::to_string(H) +
                            " -DIW=" + std::to_string(W) + " -DPAD=" + std::to_string(pad) +
-                           " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride) + " -DVB=" + std::to_string(vb) +
+                           " -DOWC=" + std::to_string(d.OW) + " -DS=" + std::to_string(stride) +
+                           " -DVB=" + std::to_string(vb) +
                            (wide && flip ? " -DPFQ=" + std::to_string(kPrefetchQ16) : "");
   launch(rt.kernel("conv_wa_cpu", "im2col_small", opts), {ceil_div(Q, kIm2colChannels), size_t(N)}, {1, 1}, Q,
          kIm2colChannels, x, col->mem());
