@@ -280,7 +280,7 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
                            std::to_string(OW) + " -DS=" + std::to_string(stride) + " -DSW=" + std::to_string(SW);
   // Stride 2 from rows of at least kOcPrefetchMinSW floats: the input prefetched kOcPrefetchCols
   // columns ahead (cl/conv_ocvec_cpu.cl, PFX); 8-float devices only (AVX-512 Xeon: c32 257^2
-  // 0.81-0.87, c64 129^2 1.00, c128 65^2 1.03; its 8 x 2 tiles beat 16 x 1 and 4 x 4 but at c32).
+  // 0.81-0.87, c64 129^2 1.00, c128 65^2 1.03; its 8 x 2 tiles beat 16 x 1 and 4 x 4 except at c32).
   const std::string pfx = rt.simd() == 8 && stride == 2 && SW >= kOcPrefetchMinSW
                               ? " -DPFX=" + std::to_string(kOcPrefetchCols)
                               : "";

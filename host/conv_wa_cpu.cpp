@@ -15,7 +15,7 @@ std::atomic<int>& wa_mode() {
   static std::atomic<int> mode{env_switch("SEMM_CONV_WA")};
   return mode;
 }
-// Where it runs by default (8-float devices, the only ones measured): planes of kMaxPixels
+// Where it runs by default on 8-float devices (16 floats: below): planes of kMaxPixels
 // pixels, and planes of up to kMaxSmallPixels where the batch has at most kMaxBatchPixels and there
 // are at least kMinSmallQ in channels (weights large enough that packing them costs). In-run
 // alternation against the out-channel kernels (which pack the weights per call), c512, speed
