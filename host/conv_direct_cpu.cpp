@@ -66,12 +66,10 @@ constexpr int kSmallPlane = 256;               // backward weight on planes up t
 constexpr int kPackMaxInC = 32;                // stride-1 forward: packed weights up to this many in channels
 constexpr long kPackMinPixels = 4096;          // ... and from this many output pixels (N x H x W)
 constexpr size_t kMinCiPerItem = 128;          // forward / backward data: in channels x segments per work-item
-// Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl) for stride-1 forward / backward data from
-// Shape::wino_min_c in channels and kWinoMinTW tile columns (W >= 32). At 16 floats against the
-// direct kernel (batch 4, effective GFLOP/s): c128 64^2 311-359 vs 185-273, c128 32^2 334-383 vs
-// 162-185, c64 128^2 234 vs 218; c32 256^2 157-191 vs 222 (too little work per transformed
-// tile), 4x4 images 29 vs 92 (lanes). 6 out channels x 4 tile vectors beat 12 x 2 at batch 18
-// (c128 64^2 436-522 vs 313-390, c64 128^2 254-348 vs 238-271); 8 x 3 and 4 x 6 in between.
+// Winograd F(2x2, 3x3) (cl/conv_wino_cpu.cl), stride-1 forward / backward data from Shape::wino_min_c
+// in channels and kWinoMinTW tile columns (W >= 32). 16 floats, batch 4, against direct (GFLOP/s):
+// c128 64^2 311-359 vs 185-273, c128 32^2 334-383 vs 162-185, c64 128^2 234 vs 218, c32 256^2 157-191
+// vs 222, 4x4 images 29 vs 92. 6 x 4 blocks beat 12 x 2 (c128 64^2 b18 436-522 vs 313-390).
 constexpr int kWinoMinTW = 16;
 // F(4x4, 3x3) (cl/conv_wino4_cpu.cl) where the sizes are multiples of 4 and W >= 32; F(2x2) or
 // the direct kernels otherwise. In-run alternation at 8 floats (best of 9, one run), F(4x4) speed
@@ -87,18 +85,14 @@ constexpr int kWino4MinW = 32;
 // Weight gradient by Winograd: transformed input and output gradient of this many bytes per
 // chunk of images (the 16 GEMMs accumulate over chunks).
 constexpr size_t kWinoGradChunkBytes = size_t(64) << 20;
-// ... from this many in and out channels and output pixels: the 16 GEMMs (K = tiles, both
-// operands K-contiguous, so both are transposed when packed) and the 4x larger transformed operands
-// cost about what they save on fewer. GFLOP/s, direct kernel in the same runs (3 alternations):
-// c64 128^2 b4 133-178 vs 179-207; c256 32^2 b1 (1024 px) 282-296 vs 153-173. At 128 channels it
-// was faster in the benchmark (c128 32^2 b4 252-263 vs 185, c128 64^2 b4 192-228 vs 195-200) but
-// not in training (8-iteration paper-config runs: 8.19 vs 8.13 s per iteration), and its chunk
-// buffers raised the pool's peak from 3.61 to 4.13 GiB, so 128-channel layers stay direct.
+// ... F(2x2) from this many in and out channels and output pixels (16 GEMMs with both operands
+// transposed when packed, 4x larger operands). GFLOP/s against direct (3 alternations): c64 128^2 b4
+// 133-178 vs 179-207; c256 32^2 b1 282-296 vs 153-173; c128 faster in the benchmark, not in training
+// (8.19 vs 8.13 s per iteration), with the pool's peak 3.61 -> 4.13 GiB.
 constexpr int kWinoGradMinC = 256;
-// F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl; its job size and partial sums are set in
-// host/conv_wino4_cpu.cpp) from this many in and out channels. In-run alternation, its speed / the
-// previous choice's (the direct kernel; F(2x2) at c256 32^2), batch 1 and 4, 2 runs: c32 256^2
-// 1.45-1.71, c64 128^2 1.66-2.33, c128 64^2 1.62-2.17, c128 32^2 1.38-2.99, c256 32^2 1.04-1.40,
+// F(4x4) weight gradient (cl/conv_wino4_grad_cpu.cl, jobs in host/conv_wino4_cpu.cpp) from this many
+// in and out channels. Speed ratios against direct (F(2x2) at c256 32^2), batch 1 and 4, 2 runs: c32
+// 256^2 1.45-1.71, c64 128^2 1.66-2.33, c128 64^2 1.62-2.17, c128 32^2 1.38-2.99, c256 32^2 1.04-1.40,
 // c256 16^2 0.99-1.28 (batch 1) and 1.55-2.05 (batch 4).
 constexpr int kWino4GradMinC = 32;
 constexpr long kWinoGradMinPixels = 1024;
@@ -250,6 +244,10 @@ constexpr int kOcMaxW = 16, kOcMaxInC = 64, kOcImgMinPixels = 17, kOcImgMaxPixel
 // two floats per tile) was slower: 0.88-0.98 at 8, 16 or 32 columns.
 constexpr int kOcPrefetchMinSW = 64, kOcPrefetchCols = 16;
 constexpr long kOcMinPixels = 64;
+// Stride 2 at 16 floats onto rows of >= kOcWideOW16 pixels: 4 pixels x 4 vectors (each line of the
+// 3 x INC input row streams feeds 64 out channels) for 8 x 2. Speed ratios (AVX-512 Xeon): 257^2 c32
+// batch 4 / 18 1.24 / 1.28, c64 1.28; 129^2 0.89-0.92, 65^2 c64 0.93 / c128 1.06-1.17, 17^2 0.88.
+constexpr int kOcWideOW16 = 128, kOcWideTile16 = 4;
 // SEMM_CONV_OC=0: never (A/B runs); =all: wherever the shape allows (tests).
 std::atomic<int>& oc_mode() {
   static std::atomic<int> mode{[] {
@@ -275,8 +273,10 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
                 int IH = 0, int IW = 0) {
   auto& rt = Runtime::get();
   const Shape& sh = shape();
+  const bool wide = stride == 2 && rt.simd() == 16 && OW >= kOcWideOW16;
+  const int rp = wide ? kOcWideTile16 : sh.oc_rp, vn = wide ? kOcWideTile16 : sh.oc_vn;
   const int SW = stride == 1 ? OW + 2 : IW, XS = stride == 1 ? padded_plane(OH, OW) : IH * IW;
-  const std::string opts = "-DRP=" + std::to_string(sh.oc_rp) + " -DVN=" + std::to_string(sh.oc_vn) + " -DW=" +
+  const std::string opts = "-DRP=" + std::to_string(rp) + " -DVN=" + std::to_string(vn) + " -DW=" +
                            std::to_string(OW) + " -DS=" + std::to_string(stride) + " -DSW=" + std::to_string(SW);
   // Stride 2 from rows of at least kOcPrefetchMinSW floats: the input prefetched kOcPrefetchCols
   // columns ahead (cl/conv_ocvec_cpu.cl, PFX); 8-float devices only (AVX-512 Xeon: c32 257^2
@@ -284,19 +284,19 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
   const std::string pfx = rt.simd() == 8 && stride == 2 && SW >= kOcPrefetchMinSW
                               ? " -DPFX=" + std::to_string(kOcPrefetchCols)
                               : "";
-  const int OB = int(cdiv(size_t(OUTC), 16 * sh.oc_vn));
-  BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * sh.oc_vn * sizeof(float));
+  const int OB = int(cdiv(size_t(OUTC), 16 * vn));
+  BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * vn * sizeof(float));
   // work-items (16 k's of the forward weight, ob) or (ob, in channel of the transposed one)
   const size_t kb = cdiv(size_t(INC) * 9, 16);
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
          {1, 1}, INC, OUTC, flip, w, wpk->mem());
   tag_conv(N, INC, OUTC, OH, OW, flip == 1 ? " bwd_data" : stride == 2 ? " s2" : "");
   if (stride == 1 && rt.simd() == 8 && OH * OW >= kOcImgMinPixels && OH * OW <= kOcImgMaxPixels) {
-    launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc_img", opts + " -DNT=" + std::to_string(OH * OW / sh.oc_rp)),
+    launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc_img", opts + " -DNT=" + std::to_string(OH * OW / rp)),
            {size_t(OB), size_t(N)}, {1, 1}, INC, OUTC, OH, XS, xp, wpk->mem(), out);
     return;
   }
-  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts + pfx), {size_t(OH) * OW / sh.oc_rp, size_t(OB), size_t(N)},
+  launch(rt.kernel("conv_ocvec_cpu", "conv3x3_oc", opts + pfx), {size_t(OH) * OW / rp, size_t(OB), size_t(N)},
          {1, 1, 1}, INC, OUTC, OH, XS, xp, wpk->mem(), out);
 }
 

@@ -437,6 +437,8 @@ std::vector<ConvCase> conv_cases() {
       // default up to 64 channels from 96 columns, every pad-0 case in the test below): even
       // sizes, channels not a multiple of the register block, several segments per row
       {2, 5, 7, 18, 130, 0, 2}, {1, 17, 3, 7, 97, 0, 2},
+      // ... and the stride-2 forward onto rows of 128 (at 16 floats tiles of 4 pixels x 64 out channels)
+      {1, 3, 17, 5, 257, 0, 2},
   };
 }
 
