@@ -467,7 +467,6 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   auto& rt = Runtime::get();
   cl_kernel kil = rt.kernel("conv_direct_cpu", "interleave_rows", options());
   cl_kernel kbw = rt.kernel("conv_direct_cpu", rt.simd() == 8 ? "conv3x3_bwd_w8" : "conv3x3_bwd_w", opts);
-  cl_kernel krd = rt.kernel("conv_direct_cpu", "reduce_partials", options());
   const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW, Wp = W + wpad;
   const int rw = shape().bw_rw;
   const int Lp = int(round_up(size_t(H) * Wp, 16));  // flattened gy plane, zero at ox >= W
@@ -490,11 +489,15 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   tag_conv(N, C, O, H, W, wpad == 1 ? " s2" : "");
   launch(kbw, {cdiv(size_t(O), rw), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
          pch, pchunks, cc, xp, gyp->mem(), nchunks > 1 ? part->mem() : gw);
-  if (nchunks > 1) launch(krd, {cdiv(len, 16)}, {1}, int(len), nchunks, part->mem(), gw, long(0));
+  if (nchunks > 1) detail::sum_partials(int(len), nchunks, part->mem(), gw);
 }
 }  // namespace
 
 namespace detail {
+void sum_partials(int len, int nparts, cl_mem part, cl_mem out) {
+  launch(Runtime::get().kernel("conv_direct_cpu", "reduce_partials", options()), {cdiv(size_t(len), 16)}, {1}, len,
+         nparts, part, out, long(0));
+}
 BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src) {
   return bordered(planes, SH, SW, off, OH, OW, src);
 }
@@ -568,12 +571,11 @@ bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw) {
   if (!is_direct_3x3(d) && !is_direct_3x3(d, 2)) return false;
   if (d.stride == 1 && conv3x3_winograd_weight_grad(d, x, gy, gw)) return true;
+  if (d.stride == 2 && detail::conv3x3_s2_weight_grad_oc(d, x, gy, gw)) return true;
   auto& rt = Runtime::get();
   if (d.OH * d.OW <= kSmallPlane && (d.pad == 1 || d.stride == 2)) {
-    // Small planes: too few pixels per image for the pixel-vectorised kernel, so run one GEMM
-    // over all images: gw (O x 9C) = gy (O x N*OH*OW) * colT (N*OH*OW x 9C). At stride 2 against a
-    // GEMM per image (K = OH*OW) on im2col_rows, speed ratios: c512 9^2 batch 1 / 4 / 18 1.41 / 1.50 /
-    // 1.97, c512 17^2 batch 4 / 18 1.23 / 1.26, c256 -> 512 33^2 1.03 / 1.04.
+    // Small planes: one GEMM over all images, gw (O x 9C) = gy (O x N*OH*OW) * colT (N*OH*OW x 9C);
+    // stride 2 against a GEMM per image on im2col_rows: c512 9^2 b1 / 4 / 18 1.41 / 1.50 / 1.97.
     const int P = d.OH * d.OW, NP = d.N * P, K9 = d.C * 9;
     BufferPtr colT = rt.alloc(size_t(NP) * K9 * sizeof(float));
     launch(rt.kernel("conv_direct_cpu", "im2col_t", options()), {size_t(P), size_t(d.N)}, {1, 1}, d.C, d.H, d.W, d.OW,

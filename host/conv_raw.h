@@ -108,6 +108,13 @@ bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 // ... mode 0 never (as SEMM_CONV_S2T=0), 1 few channels on wide images (the default), 2 every
 // pad-0 case; returns the previous mode
 int set_conv_s2t(int mode);
+// gw (O, C, 3, 3) = the weight gradient of a stride-2, pad-0 3x3 convolution by cl/conv_s2w_cpu.cl
+// (out channels in the lanes, 16-float devices) where the mode takes d; false otherwise. Mode 0
+// never (as SEMM_CONV_S2W=0), 1 few channels on large planes (the default), 2 every pad-0 case.
+bool conv3x3_s2_weight_grad_oc(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw);
+int set_conv_s2w(int mode);
+// out[i] = sum over j < nparts of part[j * len + i]
+void sum_partials(int len, int nparts, cl_mem part, cl_mem out);
 // The 3x3 forward (stride 1 or 2, zero pad 0 or 1) and the stride-1 input gradient on small planes
 // by cl/conv_wa_cpu.cl (a GEMM with the weights read in place) where the mode takes d; false otherwise
 bool conv3x3_wa_forward(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);

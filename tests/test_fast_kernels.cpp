@@ -437,8 +437,9 @@ std::vector<ConvCase> conv_cases() {
       // default up to 64 channels from 96 columns, every pad-0 case in the test below): even
       // sizes, channels not a multiple of the register block, several segments per row
       {2, 5, 7, 18, 130, 0, 2}, {1, 17, 3, 7, 97, 0, 2},
-      // ... and the stride-2 forward onto rows of 128 (at 16 floats tiles of 4 pixels x 64 out channels)
-      {1, 3, 17, 5, 257, 0, 2},
+      // ... and the stride-2 forward onto rows of 128 (at 16 floats tiles of 4 pixels x 64 out channels);
+      // an image in two chunks of rows of the out-channel weight gradient (cl/conv_s2w_cpu.cl)
+      {1, 3, 17, 5, 257, 0, 2}, {1, 3, 5, 37, 129, 0, 2},
   };
 }
 
@@ -555,6 +556,18 @@ TEST_CASE("the stride-2 input gradient with pixels in the lanes takes every pad-
     }
     detail::set_conv_s2t(was);
   }
+}
+
+TEST_CASE("the stride-2 weight gradient with out channels in the lanes takes every pad-0 case") {
+  std::mt19937 g(89);
+  SimdScope scope(16);  // (16-float devices only)
+  const int was = detail::set_conv_s2w(2);
+  for (const ConvCase& c : conv_cases()) {
+    if (c.stride != 2 || c.pad != 0) continue;
+    INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W);
+    CHECK(run_conv_case(c, Pass::BwdWeight, g) == 0);
+  }
+  detail::set_conv_s2w(was);
 }
 
 TEST_CASE("direct convolutions decline what they do not handle") {
