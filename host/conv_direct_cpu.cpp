@@ -231,17 +231,13 @@ bool rows_in_place(int C, int SH, int SW, int W) {
 //             c32 256^2 200-213 -> 223-234 (4^2: conv3x3_wa);
 //   stride 2  c32 -> 64 257^2 140 -> 234-242, c64 -> 128 129^2 186-200 -> 277-300, c128 -> 256
 //             65^2 213-223 -> 278-281, c512 17^2 156 -> 239-253, c256 -> 512 33^2 210 -> 260-276.
-// 8 x 48 tiles (VN 3) were slower (c512 8^2: 57 vs 43 ms). Training (3 alternations, SEMM_CONV_OC=0): 7.29-7.46
-// vs 7.67-7.92 s. Planes of kOcImgMinPixels to kOcImgMaxPixels at 8 floats: conv3x3_oc_img (in-channel chunks
+// 8 x 48 tiles slower (c512 8^2: 57 vs 43 ms); training 7.29-7.46 vs 7.67-7.92 s (SEMM_CONV_OC=0). Planes of kOcImgMinPixels to kOcImgMaxPixels at 8 floats: conv3x3_oc_img (in-channel chunks
 // over all tiles, the same sums; speed ratios: c512 8^2 fwd batch 2 / 4 / 18 1.07 / 1.14-1.17 / 1.18, bwd data
 // batch 1 / 4 1.11 / 1.14, c128 8^2 1.07; 4^2 0.98-1.09, 16^2 0.94-1.01, stride 2 to 8^2 0.89-0.94: not taken).
 constexpr int kOcMaxW = 16, kOcMaxInC = 64, kOcImgMinPixels = 17, kOcImgMaxPixels = 64;
-// Stride-2 input prefetch, 16 columns (two tiles) ahead. In-run alternation against none, 8-float
-// tiles (2-core Zen 3), speed ratios over 5 runs, batch 4: c32 -> 64 from 257^2 1.17-1.37, c64 ->
-// 128 from 129^2 1.09-1.16, c128 -> 256 from 65^2 1.03-1.09, from 33^2 1.00-1.02 (so not below
-// 64-float rows). 8 columns ahead: 0.81-0.82 of 16 at 257^2; 64: 0.93-0.96 of 16 at 257^2 and
-// 0.85-0.96 of none from 65^2 down. The same in the transposed kernel (conv3x3t_s2_oc, streams
-// two floats per tile) was slower: 0.88-0.98 at 8, 16 or 32 columns.
+// Stride-2 input prefetch 16 columns ahead, against none (8-float tiles, Zen 3, 5 runs, batch 4):
+// c32 257^2 1.17-1.37, c64 129^2 1.09-1.16, c128 65^2 1.03-1.09, 33^2 1.00-1.02; 8 / 64 columns
+// 0.81-0.96 of 16; in conv3x3t_s2_oc 0.88-0.98.
 constexpr int kOcPrefetchMinSW = 64, kOcPrefetchCols = 16;
 constexpr long kOcMinPixels = 64;
 // Stride 2 at 16 floats onto rows of >= kOcWideOW16 pixels: 4 pixels x 4 vectors (each line of the
@@ -305,10 +301,11 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
 // kOcS2tMaxC channels on rows too short for conv3x3t_s2_px (host/conv_s2t_cpu.cpp). GFLOP/s
 // against GEMM + col2im (batch 4, 2 alternations): c32 -> 64 257^2 148-151 -> 172-175, c64 ->
 // 128 129^2 182-184 -> 208-212; from 128 channels slower (c128 -> 256 65^2 224-228 -> 202-210,
-// c512 17^2 167-171 -> 130-137). 16 x 16 tiles were slower.
-constexpr int kOcS2tMaxC = 64;
-// ... in work-items of this many tiles of a row: 1.04-1.08x (c32 -> 64 257^2) and 1.02-1.07x (c64 ->
-// 128 129^2) one tile's speed, 3 in-run alternations, batch 4 (64 tiles: 1.08-1.13, 0.98-1.05)
+// c512 17^2 167-171 -> 130-137). 16 x 16 tiles were slower. At 16 floats tiles of 12 pixels x 2
+// vectors (AVX-512 Xeon, speed ratios against 8 x 2: c32 257^2 1.01-1.03, c64 129^2 1.07-1.12;
+// 14 x 2 0.67-0.80, 6 x 2 0.89-0.94, 4 x 4 0.43-0.75); from 128 channels still GEMM (c512 17^2 0.84).
+constexpr int kOcS2tMaxC = 64, kOcS2tPixels16 = 12;
+// ... work-items of this many tiles of a row: 1.02-1.08x one tile's (c32 257^2, c64 129^2, batch 4)
 constexpr int kOcS2tTilesPerItem = 16;
 bool oc_s2t_applies(const ConvDesc& d) {
   const int mode = oc_mode().load();
@@ -318,13 +315,14 @@ void conv3x3t_s2_oc(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   auto& rt = Runtime::get();
   BufferPtr gyb = bordered(d.N * d.O, d.OH, d.OW, 1, d.OH, d.OW, gy);
   const Shape& sh = shape();
+  const int rp = rt.simd() == 16 ? kOcS2tPixels16 : sh.oc_rp, vn = sh.oc_vn;
   const std::string opts =
-      "-DRP=" + std::to_string(sh.oc_rp) + " -DVN=" + std::to_string(sh.oc_vn) + " -DSW=" + std::to_string(d.OW + 2);
-  const int CB = int(cdiv(size_t(d.C), 16 * sh.oc_vn));
-  BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * sh.oc_vn * sizeof(float));
+      "-DRP=" + std::to_string(rp) + " -DVN=" + std::to_string(vn) + " -DSW=" + std::to_string(d.OW + 2);
+  const int CB = int(cdiv(size_t(d.C), 16 * vn));
+  BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * vn * sizeof(float));
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {size_t(CB), size_t(d.O)}, {1, 1}, d.O, d.C, 1, w, wpk->mem());
   tag_conv(d.N, d.O, d.C, d.OH, d.OW, " bwd_data s2");
-  const int tpr = int(cdiv(size_t(d.W), sh.oc_rp)), tpw = std::min(tpr, kOcS2tTilesPerItem);
+  const int tpr = int(cdiv(size_t(d.W), rp)), tpw = std::min(tpr, kOcS2tTilesPerItem);
   launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts),
          {size_t(d.H) * cdiv(size_t(tpr), size_t(tpw)), size_t(CB), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H, d.W,
          padded_plane(d.OH, d.OW), tpw, gyb->mem(), wpk->mem(), gx);

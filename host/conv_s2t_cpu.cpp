@@ -30,7 +30,9 @@ constexpr int kMaxC = 64, kMinW = 96;
 // work-item: a whole row beat 1 (0.71-0.90 of it) and 3 (0.91-0.96). At 16 floats 16 x 12 (24 of
 // 32 zmm registers; 2-core AVX-512 Xeon, c32 257^2 batch 4, c64 129^2 batch 4 / 18, against 12:
 // 6 0.88-0.90, 8 1.01-1.05, 14 0.90-1.06); there c128 -> 256 65^2 runs as fast as GEMM + col2im
-// (1.01 / 1.00 at batch 4 / 18), so kMaxC stays.
+// (1.01 / 1.00 at batch 4 / 18). Not taken at 16 floats: there conv3x3t_s2_oc with 12-pixel
+// tiles is faster (speed ratios, batch 1 / 4 / 18: c32 257^2 1.22 / 1.09 / 1.08, c64 129^2 1.41 /
+// 1.33 / 1.22, c32 129^2 batch 4 1.17; c64 65^2 0.99).
 constexpr int kPixels = 16, kBlock8 = 3, kBlock16 = 12;
 size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
@@ -38,9 +40,9 @@ size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 int set_conv_s2t(int mode) { return s2t_mode().exchange(mode); }
 
 bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
-  const int mode = s2t_mode().load();
-  if (mode == 0 || d.pad != 0 || (mode == 1 && (d.C > kMaxC || d.W < kMinW))) return false;
   auto& rt = Runtime::get();
+  const int mode = s2t_mode().load();
+  if (mode == 0 || d.pad != 0 || (mode == 1 && (rt.simd() == 16 || d.C > kMaxC || d.W < kMinW))) return false;
   const int pv = kPixels, ro = rt.simd() == 8 ? kBlock8 : kBlock16;
   // gy bordered by 1 (its slack, at least seg() + 16 >= 2 pv floats, covers the over-reads)
   const int SW = d.OW + 2, XS = conv3x3_bordered_stride(d.OH, d.OW);
