@@ -5,7 +5,7 @@
 // read in place (the taps of one in channel) and 9 VO FMAs; no phase split, no unaligned vector
 // loads (the pixel-lane kernel, conv3x3_bwd_w, loads 9 of them per 16 pixels and 3 channels).
 //   x:    (N, C, IH, IW), IH >= 2 OH + 1, IW >= 2 OW + 1;
-//   gyT:  gy channels-last, (N, OH, OW, OP), OP a multiple of 16 VO, 0 past O;
+//   gyT:  gy of images N0 .. channels-last, (OH, OW, OP) each, OP a multiple of 16 VO, 0 past O;
 //   part: part[chunk][o][c][t] for chunk = n * CPI + (rows RPC * k ..): the host sums the chunks.
 #ifndef VO
 #define VO 2
@@ -16,9 +16,9 @@
 // of 16 pixels, group of 16 out channels, n): 16 row loads, a transpose in registers, 16 stores
 // of whole 64-byte lines.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void gy_channels_last(int O, int P, int OP, __global const float* gy, __global float* gyT) {
+void gy_channels_last(int O, int P, int OP, int N0, __global const float* gy, __global float* gyT) {
   const int p0 = get_global_id(0) * 16, o0 = get_global_id(1) * 16, n = get_global_id(2);
-  __global const float* src = gy + ((long)n * O + o0) * P + p0;
+  __global const float* src = gy + ((long)(N0 + n) * O + o0) * P + p0;
   float16 r[16];
   if (o0 + 16 <= O && p0 + 16 <= P) {
 #pragma unroll
@@ -39,10 +39,11 @@ void gy_channels_last(int O, int P, int OP, __global const float* gy, __global f
 
 // Work-item (c, ob, chunk): c fastest, so consecutive work-items share the chunk's gy rows.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void conv3x3_s2_bwd_w_oc(int C, int O, int OH, int OW, int IH, int IW, int OP, int RPC, int CPI,
+void conv3x3_s2_bwd_w_oc(int C, int O, int OH, int OW, int IH, int IW, int OP, int RPC, int CPI, int N0,
                          __global const float* x, __global const float* gyT, __global float* part) {
-  const int c = get_global_id(0), ob = get_global_id(1), chunk = get_global_id(2);
-  const int n = chunk / CPI, oy0 = (chunk - n * CPI) * RPC, oy1 = min(OH, oy0 + RPC);
+  const int c = get_global_id(0), ob = get_global_id(1), lc = get_global_id(2);  // chunk of images N0 ..
+  const int ln = lc / CPI, n = N0 + ln, chunk = N0 * CPI + lc;
+  const int oy0 = (lc - ln * CPI) * RPC, oy1 = min(OH, oy0 + RPC);
   float16 acc[9][VO];
 #pragma unroll
   for (int t = 0; t < 9; ++t)
@@ -50,7 +51,7 @@ void conv3x3_s2_bwd_w_oc(int C, int O, int OH, int OW, int IH, int IW, int OP, i
     for (int v = 0; v < VO; ++v) acc[t][v] = (float16)(0.f);
   for (int oy = oy0; oy < oy1; ++oy) {
     __global const float* xr = x + (((long)n * C + c) * IH + 2 * oy) * IW;
-    __global const float* g = gyT + (((long)n * OH + oy) * OW) * OP + ob * 16 * VO;
+    __global const float* g = gyT + (((long)ln * OH + oy) * OW) * OP + ob * 16 * VO;
     for (int ox = 0; ox < OW; ++ox, xr += 2, g += OP) {
       float16 gv[VO];
 #pragma unroll

@@ -29,6 +29,9 @@ constexpr int kMaxC = 128, kMinPixels = 1024, kVO = 2;
 // pixels against 1024: 0.92-1.00 / 0.99-1.00 / 0.58-1.04 (a 4096-pixel chunk of gy outgrows L2).
 constexpr long kChunkPixels = 1024;
 constexpr size_t kMaxPartialBytes = size_t(32) << 20;
+// gy goes channels-last for groups of images of at most this many bytes (at least one image), so
+// the copy adds little to the memory a training step holds at its peak.
+constexpr size_t kGroupBytes = size_t(16) << 20;
 size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
 
@@ -45,22 +48,25 @@ bool conv3x3_s2_weight_grad_oc(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw
   while (rpc < d.OH && size_t(d.N) * ceil_div(size_t(d.OH), size_t(rpc)) * len * sizeof(float) > kMaxPartialBytes)
     rpc = std::min(d.OH, 2 * rpc);
   const int cpi = int(ceil_div(size_t(d.OH), size_t(rpc))), nchunks = d.N * cpi;
-  // gy channels-last (OP channels, 0 past O): 16 x 16 transposes, c32 -> 64 257^2 batch 18 12.0 ms
-  // per call against 16.2 for to_channels_last's 8 x 8 (serialised profile)
+  // gy channels-last (OP channels, 0 past O), kGroupBytes of it at a time: 16 x 16 transposes,
+  // c32 -> 64 257^2 batch 18 12.0 ms per call against 16.2 for to_channels_last's 8 x 8
   const size_t P = size_t(d.OH) * d.OW;
-  BufferPtr gyT = rt.alloc(size_t(d.N) * P * OP * sizeof(float));
-  const std::string opts = "-DVO=" + std::to_string(kVO);
-  launch(rt.kernel("conv_s2w_cpu", "gy_channels_last", opts), {ceil_div(P, 16), size_t(OP / 16), size_t(d.N)},
-         {1, 1, 1}, d.O, int(P), OP, gy, gyT->mem());
+  const int ng = int(std::max<size_t>(1, std::min<size_t>(d.N, kGroupBytes / (P * OP * sizeof(float)))));
+  BufferPtr gyT = rt.alloc(size_t(ng) * P * OP * sizeof(float));
   BufferPtr part = nchunks > 1 ? rt.alloc(size_t(nchunks) * len * sizeof(float)) : BufferPtr();
-  rt.set_profile_tag([&] {
-    return "N" + std::to_string(d.N) + " " + std::to_string(d.C) + "->" + std::to_string(d.O) + " " +
-           std::to_string(d.OH) + "x" + std::to_string(d.OW) + " s2 bwd_w gflop=" +
-           std::to_string(2e-9 * 9 * d.N * d.C * d.O * d.OH * d.OW);
-  });
-  launch(rt.kernel("conv_s2w_cpu", "conv3x3_s2_bwd_w_oc", opts),
-         {size_t(d.C), size_t(OB), size_t(nchunks)}, {1, 1, 1}, d.C, d.O, d.OH, d.OW, d.H, d.W, OP, rpc, cpi, x,
-         gyT->mem(), nchunks > 1 ? part->mem() : gw);
+  const std::string opts = "-DVO=" + std::to_string(kVO);
+  for (int n0 = 0; n0 < d.N; n0 += ng) {
+    const int nn = std::min(ng, d.N - n0);
+    launch(rt.kernel("conv_s2w_cpu", "gy_channels_last", opts), {ceil_div(P, 16), size_t(OP / 16), size_t(nn)},
+           {1, 1, 1}, d.O, int(P), OP, n0, gy, gyT->mem());
+    rt.set_profile_tag([&] {
+      return "N" + std::to_string(d.N) + " " + std::to_string(d.C) + "->" + std::to_string(d.O) + " " +
+             std::to_string(d.OH) + "x" + std::to_string(d.OW) + " s2 bwd_w gflop=" +
+             std::to_string(2e-9 * 9 * nn * d.C * d.O * d.OH * d.OW);
+    });
+    launch(rt.kernel("conv_s2w_cpu", "conv3x3_s2_bwd_w_oc", opts), {size_t(d.C), size_t(OB), size_t(nn) * cpi},
+           {1, 1, 1}, d.C, d.O, d.OH, d.OW, d.H, d.W, OP, rpc, cpi, n0, x, gyT->mem(), nchunks > 1 ? part->mem() : gw);
+  }
   if (nchunks > 1) sum_partials(int(len), nchunks, part->mem(), gw);
   return true;
 }

@@ -562,7 +562,9 @@ TEST_CASE("the stride-2 weight gradient with out channels in the lanes takes eve
   std::mt19937 g(89);
   SimdScope scope(16);  // (16-float devices only)
   const int was = detail::set_conv_s2w(2);
-  for (const ConvCase& c : conv_cases()) {
+  std::vector<ConvCase> cases = conv_cases();
+  cases.push_back({3, 1, 3, 513, 513, 0, 2});  // gy channels-last in two groups of images (8 MiB each)
+  for (const ConvCase& c : cases) {
     if (c.stride != 2 || c.pad != 0) continue;
     INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W);
     CHECK(run_conv_case(c, Pass::BwdWeight, g) == 0);
