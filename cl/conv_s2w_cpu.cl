@@ -12,7 +12,7 @@
 #endif
 #include "transpose16_cpu.cl"
 
-// gyT[n][p][o] (OP out channels, 0 past O) = gy[n][o][p] (planes of P pixels). Work-item (block
+// gyT[n][p][o] (OP out channels, 0 past O) = gy[N0 + n][o][p] (planes of P pixels). Work-item (block
 // of 16 pixels, group of 16 out channels, n): 16 row loads, a transpose in registers, 16 stores
 // of whole 64-byte lines.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))

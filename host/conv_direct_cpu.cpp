@@ -231,9 +231,10 @@ bool rows_in_place(int C, int SH, int SW, int W) {
 //             c32 256^2 200-213 -> 223-234 (4^2: conv3x3_wa);
 //   stride 2  c32 -> 64 257^2 140 -> 234-242, c64 -> 128 129^2 186-200 -> 277-300, c128 -> 256
 //             65^2 213-223 -> 278-281, c512 17^2 156 -> 239-253, c256 -> 512 33^2 210 -> 260-276.
-// 8 x 48 tiles slower (c512 8^2: 57 vs 43 ms); training 7.29-7.46 vs 7.67-7.92 s (SEMM_CONV_OC=0). Planes of kOcImgMinPixels to kOcImgMaxPixels at 8 floats: conv3x3_oc_img (in-channel chunks
-// over all tiles, the same sums; speed ratios: c512 8^2 fwd batch 2 / 4 / 18 1.07 / 1.14-1.17 / 1.18, bwd data
-// batch 1 / 4 1.11 / 1.14, c128 8^2 1.07; 4^2 0.98-1.09, 16^2 0.94-1.01, stride 2 to 8^2 0.89-0.94: not taken).
+// 8 x 48 tiles slower (c512 8^2: 57 vs 43 ms); training 7.29-7.46 vs 7.67-7.92 s (SEMM_CONV_OC=0). Planes of
+// kOcImgMinPixels to kOcImgMaxPixels at 8 floats: conv3x3_oc_img (in-channel chunks over all tiles, the same sums;
+// speed ratios: c512 8^2 fwd batch 2 / 4 / 18 1.07 / 1.14-1.17 / 1.18, bwd data batch 1 / 4 1.11 / 1.14, c128
+// 8^2 1.07; 4^2 0.98-1.09, 16^2 0.94-1.01, stride 2 to 8^2 0.89-0.94: not taken).
 constexpr int kOcMaxW = 16, kOcMaxInC = 64, kOcImgMinPixels = 17, kOcImgMaxPixels = 64;
 // Stride-2 input prefetch 16 columns ahead, against none (8-float tiles, Zen 3, 5 runs, batch 4):
 // c32 257^2 1.17-1.37, c64 129^2 1.09-1.16, c128 65^2 1.03-1.09, 33^2 1.00-1.02; 8 / 64 columns
@@ -275,8 +276,8 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
   const std::string opts = "-DRP=" + std::to_string(rp) + " -DVN=" + std::to_string(vn) + " -DW=" +
                            std::to_string(OW) + " -DS=" + std::to_string(stride) + " -DSW=" + std::to_string(SW);
   // Stride 2 from rows of at least kOcPrefetchMinSW floats: the input prefetched kOcPrefetchCols
-  // columns ahead (cl/conv_ocvec_cpu.cl, PFX); 8-float devices only (AVX-512 Xeon: c32 257^2
-  // 0.81-0.87, c64 129^2 1.00, c128 65^2 1.03; its 8 x 2 tiles beat 16 x 1 and 4 x 4 except at c32).
+  // columns ahead (cl/conv_ocvec_cpu.cl, PFX); 8-float devices only (AVX-512 Xeon, 8 x 2 tiles: c32
+  // 257^2 0.81-0.87, c64 129^2 1.00, c128 65^2 1.03; 4 x 4 tiles on 257^2 inputs 0.97-1.04).
   const std::string pfx = rt.simd() == 8 && stride == 2 && SW >= kOcPrefetchMinSW
                               ? " -DPFX=" + std::to_string(kOcPrefetchCols)
                               : "";
@@ -298,15 +299,14 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
 
 // The input gradient of a stride-2, pad-0 3x3 convolution (conv3x3t_s2_oc; G's upsampling
 // transposed convolutions are the same pass) instead of GEMM + col2im, for gradients of at most
-// kOcS2tMaxC channels on rows too short for conv3x3t_s2_px (host/conv_s2t_cpu.cpp). GFLOP/s
+// kOcS2tMaxC channels (8 floats: rows too short for conv3x3t_s2_px, host/conv_s2t_cpu.cpp). GFLOP/s
 // against GEMM + col2im (batch 4, 2 alternations): c32 -> 64 257^2 148-151 -> 172-175, c64 ->
 // 128 129^2 182-184 -> 208-212; from 128 channels slower (c128 -> 256 65^2 224-228 -> 202-210,
 // c512 17^2 167-171 -> 130-137). 16 x 16 tiles were slower. At 16 floats tiles of 12 pixels x 2
 // vectors (AVX-512 Xeon, speed ratios against 8 x 2: c32 257^2 1.01-1.03, c64 129^2 1.07-1.12;
 // 14 x 2 0.67-0.80, 6 x 2 0.89-0.94, 4 x 4 0.43-0.75); from 128 channels still GEMM (c512 17^2 0.84).
 constexpr int kOcS2tMaxC = 64, kOcS2tPixels16 = 12;
-// ... work-items of this many tiles of a row: 1.02-1.08x one tile's (c32 257^2, c64 129^2, batch 4)
-constexpr int kOcS2tTilesPerItem = 16;
+constexpr int kOcS2tTilesPerItem = 16;  // tiles of a row per work-item: 1.02-1.08x one tile's (batch 4)
 bool oc_s2t_applies(const ConvDesc& d) {
   const int mode = oc_mode().load();
   return mode != 0 && d.pad == 0 && (mode == 2 || d.C <= kOcS2tMaxC);
