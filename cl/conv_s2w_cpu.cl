@@ -1,9 +1,9 @@
 // CPU-shaped weight gradient of a stride-2, pad-0 3x3 convolution with out channels in the
 // lanes: gw[o][c][ky][kx] = sum over n and output pixels (oy, ox) of gy[n][o][oy][ox] *
 // x[n][c][2 oy + ky][2 ox + kx]. The shape of the GEMM micro-kernel (cl/gemm_cpu.cl) with K the
-// pixels: per pixel VO vector loads of gy (channels-last, 16 VO out channels), 9 broadcasts of x
-// read in place (the taps of one in channel) and 9 VO FMAs; no phase split, no unaligned vector
-// loads (the pixel-lane kernel, conv3x3_bwd_w, loads 9 of them per 16 pixels and 3 channels).
+// pixels: per pair of pixels 2 VO vector loads of gy (channels-last, 16 VO out channels), 15
+// broadcasts of x read in place (the taps of one in channel) and 18 VO FMAs; no phase split, no
+// unaligned vector loads (the pixel-lane kernel, conv3x3_bwd_w, loads 9 per 16 pixels and 3 channels).
 //   x:    (N, C, IH, IW), IH >= 2 OH + 1, IW >= 2 OW + 1;
 //   gyT:  gy of images N0 .. channels-last, (OH, OW, OP) each, OP a multiple of 16 VO, 0 past O;
 //   part: part[chunk][o][c][t] for chunk = n * CPI + (rows RPC * k ..): the host sums the chunks.
@@ -52,7 +52,29 @@ void conv3x3_s2_bwd_w_oc(int C, int O, int OH, int OW, int IH, int IW, int OP, i
   for (int oy = oy0; oy < oy1; ++oy) {
     __global const float* xr = x + (((long)n * C + c) * IH + 2 * oy) * IW;
     __global const float* g = gyT + (((long)ln * OH + oy) * OW) * OP + ob * 16 * VO;
-    for (int ox = 0; ox < OW; ++ox, xr += 2, g += OP) {
+    int ox = 0;
+    // two pixels per step: they share the middle column of their taps (15 broadcasts, not 18; speed
+    // ratios against one pixel per step, c64 129^2 / c128 65^2 1.03-1.05, c32 257^2 0.98-1.02); each
+    // accumulator still takes the pixels in order, so the sums are the same
+    for (; ox + 2 <= OW; ox += 2, xr += 4, g += 2 * OP) {
+      float16 ga[VO], gb[VO];
+#pragma unroll
+      for (int v = 0; v < VO; ++v) ga[v] = vload16(v, g), gb[v] = vload16(v, g + OP);
+#pragma unroll
+      for (int ky = 0; ky < 3; ++ky) {
+        float16 xb[5];
+#pragma unroll
+        for (int j = 0; j < 5; ++j) xb[j] = (float16)(xr[ky * IW + j]);
+#pragma unroll
+        for (int kx = 0; kx < 3; ++kx)
+#pragma unroll
+          for (int v = 0; v < VO; ++v) {
+            acc[ky * 3 + kx][v] = fma(xb[kx], ga[v], acc[ky * 3 + kx][v]);
+            acc[ky * 3 + kx][v] = fma(xb[kx + 2], gb[v], acc[ky * 3 + kx][v]);
+          }
+      }
+    }
+    for (; ox < OW; ++ox, xr += 2, g += OP) {  // an odd row's last pixel
       float16 gv[VO];
 #pragma unroll
       for (int v = 0; v < VO; ++v) gv[v] = vload16(v, g);

@@ -17,8 +17,7 @@ std::atomic<int>& s2w_mode() {
   return mode;
 }
 // Where it runs by default (16 floats): at most kMaxC in channels onto planes of at least
-// kMinPixels. Register block: 2 float16 vectors of out channels x 9 taps (18 zmm accumulators;
-// per pixel 2 loads, 9 broadcasts, 18 FMAs). In-run alternation against conv3x3_bwd_w on the
+// kMinPixels. Register block: 2 float16 vectors of out channels x 9 taps (18 zmm accumulators). In-run alternation against conv3x3_bwd_w on the
 // phase split, speed ratios (2-core AVX-512 Xeon), batch 1 / 4 / 18: c32 -> 64 from 257^2 1.49 /
 // 1.28-1.40 / 1.23-1.34, c64 -> 128 from 129^2 - / 1.31-1.39 / 1.24-1.26, c128 -> 256 from 65^2
 // 1.39-1.44 / 1.24-1.28 / 1.22-1.23; c256 -> 512 from 33^2 0.97-0.98 (there the small-plane GEMM),

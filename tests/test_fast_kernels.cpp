@@ -564,6 +564,7 @@ TEST_CASE("the stride-2 weight gradient with out channels in the lanes takes eve
   const int was = detail::set_conv_s2w(2);
   std::vector<ConvCase> cases = conv_cases();
   cases.push_back({3, 1, 3, 513, 513, 0, 2});  // gy channels-last in two groups of images (8 MiB each)
+  cases.push_back({2, 3, 5, 7, 11, 0, 2});     // odd rows: pixel pairs and a last single pixel
   for (const ConvCase& c : cases) {
     if (c.stride != 2 || c.pad != 0) continue;
     INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W);
