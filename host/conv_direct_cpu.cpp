@@ -165,7 +165,6 @@ bool wino4_grad_applies(int N, int C, int O, int H, int W) {
   return mode == 3 || std::min(C, O) >= kWino4GradMinC;
 }
 
-size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 // SEMM_PROFILE=2 tag of a 3x3 launch: shape, pass and the direct convolution's GFLOP.
 void tag_conv(int N, int INC, int OUTC, int H, int W, const char* what) {
   Runtime::get().set_profile_tag([&] {
@@ -281,10 +280,10 @@ void conv3x3_oc(int N, int INC, int OUTC, int OH, int OW, cl_mem xp, cl_mem w, i
   const std::string pfx = rt.simd() == 8 && stride == 2 && SW >= kOcPrefetchMinSW
                               ? " -DPFX=" + std::to_string(kOcPrefetchCols)
                               : "";
-  const int OB = int(cdiv(size_t(OUTC), 16 * vn));
+  const int OB = int(ceil_div(size_t(OUTC), 16 * vn));
   BufferPtr wpk = rt.alloc(size_t(OB) * INC * 9 * 16 * vn * sizeof(float));
   // work-items (16 k's of the forward weight, ob) or (ob, in channel of the transposed one)
-  const size_t kb = cdiv(size_t(INC) * 9, 16);
+  const size_t kb = ceil_div(size_t(INC) * 9, 16);
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {flip ? size_t(OB) : kb, flip ? size_t(INC) : size_t(OB)},
          {1, 1}, INC, OUTC, flip, w, wpk->mem());
   tag_conv(N, INC, OUTC, OH, OW, flip == 1 ? " bwd_data" : stride == 2 ? " s2" : "");
@@ -318,13 +317,13 @@ void conv3x3t_s2_oc(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   const int rp = rt.simd() == 16 ? kOcS2tPixels16 : sh.oc_rp, vn = sh.oc_vn;
   const std::string opts =
       "-DRP=" + std::to_string(rp) + " -DVN=" + std::to_string(vn) + " -DSW=" + std::to_string(d.OW + 2);
-  const int CB = int(cdiv(size_t(d.C), 16 * vn));
+  const int CB = int(ceil_div(size_t(d.C), 16 * vn));
   BufferPtr wpk = rt.alloc(size_t(CB) * d.O * 9 * 16 * vn * sizeof(float));
   launch(rt.kernel("conv_ocvec_cpu", "pack_w_oc", opts), {size_t(CB), size_t(d.O)}, {1, 1}, d.O, d.C, 1, w, wpk->mem());
   tag_conv(d.N, d.O, d.C, d.OH, d.OW, " bwd_data s2");
-  const int tpr = int(cdiv(size_t(d.W), rp)), tpw = std::min(tpr, kOcS2tTilesPerItem);
+  const int tpr = int(ceil_div(size_t(d.W), rp)), tpw = std::min(tpr, kOcS2tTilesPerItem);
   launch(rt.kernel("conv_ocvec_cpu", "conv3x3t_s2_oc", opts),
-         {size_t(d.H) * cdiv(size_t(tpr), size_t(tpw)), size_t(CB), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H, d.W,
+         {size_t(d.H) * ceil_div(size_t(tpr), size_t(tpw)), size_t(CB), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H, d.W,
          padded_plane(d.OH, d.OW), tpw, gyb->mem(), wpk->mem(), gx);
 }
 
@@ -342,19 +341,19 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   if (XS == 0) XS = padded_plane(H, W);
   const Shape& sh = shape();
   const int ro = wpad == 1 ? sh.ro_s2 : sh.ro, seg = sh.seg();
-  const int OB = int(cdiv(size_t(OUTC), ro));
+  const int OB = int(ceil_div(size_t(OUTC), ro));
   // Segments along rows (whole-vector stores) unless the row tails waste more lanes than the
   // discarded border columns of flattened segments (e.g. W = 33: 52 % vs 95 % useful).
-  const int nsegrow = int(cdiv(size_t(W), seg));
+  const int nsegrow = int(ceil_div(size_t(W), seg));
   const double row_use = double(W) / double(nsegrow * seg);
   const double flat_use = double(H) * W / double(round_up(size_t(H) * Wp, seg));
   const int rowmode = rows_pad >= 0 || (W >= seg && row_use >= flat_use);
-  const size_t S = rowmode ? size_t(H) * nsegrow : cdiv(size_t(H) * Wp, seg);
+  const size_t S = rowmode ? size_t(H) * nsegrow : ceil_div(size_t(H) * Wp, seg);
   // Out-channel blocks in groups whose weights fit the L2 budget: a group's weights stay in cache
   // while the input streams through once (the out-channel block is the fastest id).
   const size_t block_bytes = size_t(ro) * INC * 9 * sizeof(float);
-  const int ngroups = int(cdiv(size_t(OB), std::max<size_t>(1, kL2Budget / block_bytes)));
-  const int G = int(cdiv(size_t(OB), size_t(ngroups)));
+  const int ngroups = int(ceil_div(size_t(OB), std::max<size_t>(1, kL2Budget / block_bytes)));
+  const int G = int(ceil_div(size_t(OB), size_t(ngroups)));
   // Forward over many pixels, stride 2 or few in channels: weights packed per out-channel block
   // (pack_w; the pack pass is then a small fraction of the work). Measured against the in-place
   // weights over several runs on a noisy machine: stride 1 c32 at 256^2 +7..34 %, c64 and c128
@@ -370,18 +369,18 @@ void conv3x3_bordered(int N, int INC, int OUTC, int H, int W, cl_mem xp, cl_mem 
   tag_conv(N, INC, OUTC, H, W, flip == 1 ? " bwd_data" : wpad == 1 ? " s2" : "");
   // segments per work-item: at least ~kMinCiPerItem in-channel passes of work each
   // (stride 1 only: measured slower for the stride-2 build, e.g. 32 -> 64 at 257^2: 55 vs 103 GFLOP/s)
-  const int spw = wpad == 1 ? 1 : int(std::max<size_t>(1, std::min<size_t>(S, cdiv(kMinCiPerItem, size_t(INC)))));
+  const int spw = wpad == 1 ? 1 : int(std::max<size_t>(1, std::min<size_t>(S, ceil_div(kMinCiPerItem, size_t(INC)))));
   if (rows_pad >= 0) {
     BufferPtr zrow = rt.alloc(64 * sizeof(float));  // the zero row above / below the image
     const float zero = 0.f;
     cl_check(clEnqueueFillBuffer(rt.queue(), zrow->mem(), &zero, sizeof(float), 0, 64 * sizeof(float), 0, nullptr,
                                  nullptr),
              "clEnqueueFillBuffer");
-    launch(kcv, {size_t(G), cdiv(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, rows_pad, G,
+    launch(kcv, {size_t(G), ceil_div(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, rows_pad, G,
            int(S), spw, xp, zrow->mem(), w, flip, out);
     return;
   }
-  launch(kcv, {size_t(G), cdiv(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode,
+  launch(kcv, {size_t(G), ceil_div(S, size_t(spw)) * N, size_t(ngroups)}, {1, 1, 1}, INC, OUTC, H, W, XS, nsegrow, rowmode,
          G, int(S), spw, xp, w, flip, out, long(0));
 }
 // out (N, OUTC, H, W) = the stride-1 3x3 convolution of src (planes of SH x SW, zero-bordered by
@@ -403,7 +402,7 @@ bool conv3x3_winograd(int N, int INC, int OUTC, int H, int W, cl_mem src, int SH
   const int TH = H / 2, TW = W / 2;
   BufferPtr xq = phase_split(N * INC, SH, SW, spad, TH, TW, src);
   const int PQ = phase_plane(TH, TW);
-  const int OBN = int(cdiv(size_t(OUTC), sh.wino_ro));
+  const int OBN = int(ceil_div(size_t(OUTC), sh.wino_ro));
   const detail::WinoJobs j = detail::wino_jobs(N, TH, TW, sh.wino_vt, OBN, kWinoItems, false);
   const int TB = 16 * sh.wino_vt;
   BufferPtr up = rt.alloc(size_t(16) * OBN * INC * sh.wino_ro * sizeof(float));
@@ -436,8 +435,8 @@ bool conv3x3_winograd_weight_grad(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem
   const int PQ = phase_plane(TH, TW);
   const long tpi = long(TH) * TW;  // tiles per image
   const size_t per_image = size_t(16) * (C + O) * tpi * sizeof(float);
-  const size_t nchunks = cdiv(size_t(N), std::max<size_t>(1, std::min<size_t>(N, kWinoGradChunkBytes / per_image)));
-  const int ncs = int(cdiv(size_t(N), nchunks));  // images per chunk
+  const size_t nchunks = ceil_div(size_t(N), std::max<size_t>(1, std::min<size_t>(N, kWinoGradChunkBytes / per_image)));
+  const int ncs = int(ceil_div(size_t(N), nchunks));  // images per chunk
   BufferPtr V = rt.alloc(size_t(16) * C * ncs * tpi * sizeof(float));
   BufferPtr GY = rt.alloc(size_t(16) * O * ncs * tpi * sizeof(float));
   BufferPtr M = rt.alloc(size_t(16) * O * C * sizeof(float));
@@ -468,16 +467,16 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   const int N = d.N, C = d.C, O = d.O, H = d.OH, W = d.OW, Wp = W + wpad;
   const int rw = shape().bw_rw;
   const int Lp = int(round_up(size_t(H) * Wp, 16));  // flattened gy plane, zero at ox >= W
-  const int OB = int(cdiv(size_t(O), rw));
+  const int OB = int(ceil_div(size_t(O), rw));
   BufferPtr gyp = rt.alloc(size_t(N) * OB * rw * Lp * sizeof(float));  // rw rows interleaved per block
   launch(kil, {size_t(N) * OB}, {1}, O, OB, H, W, Wp, Lp, gy, gyp->mem());
 
   // Pixel chunks whose gy and x rows (all channels) take kBwdWChunkBytes; small planes group images.
   const int pch_max = std::max(256, int(kBwdWChunkBytes / (size_t(O + C) * sizeof(float))) / 16 * 16);
-  const int pchunks = int(cdiv(size_t(Lp), size_t(pch_max)));
-  const int pch = int(round_up(cdiv(size_t(Lp), size_t(pchunks)), 16));
+  const int pchunks = int(ceil_div(size_t(Lp), size_t(pch_max)));
+  const int pch = int(round_up(ceil_div(size_t(Lp), size_t(pchunks)), 16));
   const int ipc = pchunks == 1 ? std::max(1, std::min(N, pch_max / Lp)) : 1;
-  const int ngroups = int(cdiv(size_t(N), size_t(ipc)));
+  const int ngroups = int(ceil_div(size_t(N), size_t(ipc)));
   const int nchunks = ngroups * pchunks;
   const long steps_per_c = long(ipc) * (pch / 16);
   const int cc = int(std::min<long>(C, std::max<long>(1, (kMinStepsPerItem + steps_per_c - 1) / steps_per_c)));
@@ -485,7 +484,7 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
   BufferPtr part;
   if (nchunks > 1) part = rt.alloc(size_t(nchunks) * len * sizeof(float));
   tag_conv(N, C, O, H, W, wpad == 1 ? " s2" : "");
-  launch(kbw, {cdiv(size_t(O), rw), cdiv(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
+  launch(kbw, {ceil_div(size_t(O), rw), ceil_div(size_t(C), size_t(cc)), size_t(nchunks)}, {1, 1, 1}, N, C, O, W, XS, Lp, ipc,
          pch, pchunks, cc, xp, gyp->mem(), nchunks > 1 ? part->mem() : gw);
   if (nchunks > 1) detail::sum_partials(int(len), nchunks, part->mem(), gw);
 }
@@ -493,7 +492,7 @@ void conv3x3_weight_grad(const ConvDesc& d, cl_mem xp, int XS, int wpad, const s
 
 namespace detail {
 void sum_partials(int len, int nparts, cl_mem part, cl_mem out) {
-  launch(Runtime::get().kernel("conv_direct_cpu", "reduce_partials", options()), {cdiv(size_t(len), 16)}, {1}, len,
+  launch(Runtime::get().kernel("conv_direct_cpu", "reduce_partials", options()), {ceil_div(size_t(len), 16)}, {1}, len,
          nparts, part, out, long(0));
 }
 BufferPtr conv3x3_bordered_copy(int planes, int SH, int SW, int off, int OH, int OW, cl_mem src) {

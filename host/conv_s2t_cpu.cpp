@@ -34,7 +34,6 @@ constexpr int kMaxC = 64, kMinW = 96;
 // tiles is faster (speed ratios, batch 1 / 4 / 18: c32 257^2 1.22 / 1.09 / 1.08, c64 129^2 1.41 /
 // 1.33 / 1.22, c32 129^2 batch 4 1.17; c64 65^2 0.99).
 constexpr int kPixels = 16, kBlock8 = 3, kBlock16 = 12;
-size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
 
 int set_conv_s2t(int mode) { return s2t_mode().exchange(mode); }

@@ -31,7 +31,6 @@ constexpr size_t kMaxPartialBytes = size_t(32) << 20;
 // gy goes channels-last for groups of images of at most this many bytes (at least one image), so
 // the copy stays small (c32 -> 64 from 257^2, batch 18: 16 MB, not 75); 0.98-1.08 of the whole batch's speed.
 constexpr size_t kGroupBytes = size_t(16) << 20;
-size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
 
 int set_conv_s2w(int mode) { return s2w_mode().exchange(mode); }

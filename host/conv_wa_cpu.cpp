@@ -57,7 +57,6 @@ constexpr int kWholePixels16 = 64, kWholeRows16 = 6, kMaxBatchPixelsFlip16 = 64;
 // im2col_small: in channels per work-item (against 16, same cases: 4 0.96-1.00, 64 0.99-1.06, 512
 // 0.90-1.03)
 constexpr int kIm2colChannels = 16;
-size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 }  // namespace
 
 int set_conv_wa(int mode) { return wa_mode().exchange(mode); }

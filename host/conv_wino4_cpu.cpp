@@ -14,7 +14,6 @@ namespace semm {
 namespace detail {
 
 namespace {
-size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 // The F(4x4) weight gradient's ranges of jobs with partial sums of their own (8 against one
 // per compute unit on a 2-unit machine, in-run alternation over the bench list, 2 runs:
 // 0.59-1.47x as fast, median 0.97; 16: 0.78-1.10), and the partial sums' bytes in all (8 ranges

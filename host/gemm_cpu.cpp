@@ -109,7 +109,6 @@ const std::string& options(const Tile& t) {
 static_assert(kTile12.rm == 12 && kTile12.vn == 2 && kTile8.rm == 8 && kTile8.vn == 3 && kTile6.rm == 6 &&
                   kTile6.vn == 1 && kTile4.rm == 4 && kTile4.vn == 1,
               "options() spells the tiles");
-size_t cdiv(size_t a, size_t b) { return (a + b - 1) / b; }
 
 // The tile with the least padded work per unit of speed: 12 x 32 or 8 x 48 on 16-float devices,
 // 6 x 16 or 4 x 16 on 8-float ones. SEMM_GEMM_TILE=12, 8, 6 or 4 forces one (A/B runs).
@@ -120,7 +119,7 @@ const Tile& pick_tile(int M, int N) {
   }();
   if (forced == 12 || forced == 8) return forced == 8 ? kTile8 : kTile12;
   if (forced == 6 || forced == 4) return forced == 4 ? kTile4 : kTile6;
-  auto padded = [&](const Tile& t) { return double(cdiv(size_t(M), t.rm) * t.rm) * double(cdiv(size_t(N), t.nb) * t.nb); };
+  auto padded = [&](const Tile& t) { return double(ceil_div(size_t(M), t.rm) * t.rm) * double(ceil_div(size_t(N), t.nb) * t.nb); };
   if (Runtime::get().simd() == 8) return padded(kTile4) < kTile4Speed * padded(kTile6) ? kTile4 : kTile6;
   return padded(kTile8) < kTile8Speed * padded(kTile12) ? kTile8 : kTile12;
 }
@@ -141,8 +140,8 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
     return "M" + std::to_string(M) + " N" + std::to_string(N) + " K" + std::to_string(K) + " b" +
            std::to_string(d.batch) + (d.ta ? " ta" : "") + (d.tb ? " tb" : "");
   };
-  const int mblocks = int(cdiv(size_t(M), rm));
-  const size_t nblocks_all = cdiv(size_t(N), nb);
+  const int mblocks = int(ceil_div(size_t(M), rm));
+  const size_t nblocks_all = ceil_div(size_t(N), nb);
   const int batchA = d.strideA == 0 ? 1 : d.batch;
   const int batchB = d.strideB == 0 ? 1 : d.batch;
   // B in place: a single row block has no reuse, so packing would only add traffic.
@@ -153,7 +152,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   // Narrow N, tall M (e.g. 512 x 64 x 4608, 512 x 256 x 4608): solve C^T = op(B)^T op(A)^T
   // instead, so the big operand streams through the fused panels once instead of being packed
   // and re-read (m512 n256 k4608: 166 -> 194-209 GFLOP/s, 3 alternations).
-  if (!ctr && !fused && !direct_b && cdiv(size_t(M), nb) * size_t(d.batch) >= kFusedMinPanels && N <= M) {
+  if (!ctr && !fused && !direct_b && ceil_div(size_t(M), nb) * size_t(d.batch) >= kFusedMinPanels && N <= M) {
     GemmDesc t = d;
     t.ta = !d.tb, t.tb = !d.ta, t.M = d.N, t.N = d.M, t.lda = d.ldb, t.ldb = d.lda;
     t.offA = d.offB, t.offB = d.offA, t.strideA = d.strideB, t.strideB = d.strideA;
@@ -178,8 +177,8 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   if (small_m) kc_cap = small_kc;
   const size_t kc_min = small_m ? small_kc : kMinKC;
   const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(kc_min, a_budget / a_row_bytes)));
-  const int nk = std::max(1, int(cdiv(size_t(K), size_t(kc_max))));
-  const int kc_even = int(cdiv(size_t(K), size_t(nk)));
+  const int nk = std::max(1, int(ceil_div(size_t(K), size_t(kc_max))));
+  const int kc_even = int(ceil_div(size_t(K), size_t(nk)));
   // LPANEL (see the top): all row blocks in one group, the A chunk well within L3.
   const size_t a_chunk_bytes = size_t(mblocks) * rm * std::max(kc_even, 1) * sizeof(float);
   const size_t lp_bytes = size_t(pcount) * kc_even * nb * sizeof(float);
@@ -189,8 +188,8 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   // Otherwise row-block groups whose packed A fits the budget, of even size.
   const int group_max =
       std::max(1, int(std::min<size_t>(size_t(mblocks), a_budget / (size_t(rm) * std::max(kc_even, 1) * 4))));
-  const int ngroups = int(cdiv(size_t(mblocks), size_t(group_max)));
-  const int group = int(cdiv(size_t(mblocks), size_t(ngroups)));
+  const int ngroups = int(ceil_div(size_t(mblocks), size_t(group_max)));
+  const int group = int(ceil_div(size_t(mblocks), size_t(ngroups)));
   cl_kernel kmm_l = lpanel ? rt.kernel("gemm_cpu", "gemm_micro", opts + " -DLPANEL") : nullptr;
 
   for (int k0 = 0; k0 == 0 || k0 < K; k0 += kc_even) {
@@ -203,7 +202,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
     const long strideAp = d.strideA == 0 ? 0 : long(mblocks) * rm * kc;
     BufferPtr ap = rt.alloc(std::max<size_t>(1, size_t(batchA) * mblocks * rm * size_t(kc)) * sizeof(float));
     if (kc > 0)
-      launch(kpa, {d.ta ? 1 : size_t(mblocks), cdiv(size_t(kc), d.ta ? kPR : kPK), size_t(batchA)}, {1, 1, 1},
+      launch(kpa, {d.ta ? 1 : size_t(mblocks), ceil_div(size_t(kc), d.ta ? kPR : kPK), size_t(batchA)}, {1, 1, 1},
              int(d.ta), M, kc, mblocks, A, offA, d.lda, d.strideA, ap->mem());
 
     if (direct_b) {
@@ -214,7 +213,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
     } else if (lpanel) {  // one launch, one group: every work-item packs its own panels
       const long panelB = long(kc) * nb;
       rt.set_profile_tag(tag);
-      launch(kmm_l, {1, cdiv(nblocks_all, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta,
+      launch(kmm_l, {1, ceil_div(nblocks_all, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc, d.alpha, beta,
              ap->mem(), strideAp, detail::LocalBytes{size_t(pcount) * panelB * sizeof(float)}, long(0), panelB, nb,
              long(0), 0, 0, C, d.offC, d.ldc, d.strideC, 0, mblocks, 1, int(d.tb), B, offB, d.ldb, d.strideB, pcount,
              int(nblocks_all), ctr);
@@ -224,7 +223,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
       const size_t bbatch = fused ? size_t(d.batch) : size_t(batchB);  // fused: one slot per batch
       const size_t panel_bytes = size_t(std::max(kc, 1)) * nb * sizeof(float) * bbatch;
       const size_t budget = fused ? kFusedBpBudget : kBpBudget;
-      const size_t chunk_min = fused ? std::min(nblocks_all, cdiv(kFusedMinPanels, size_t(d.batch))) : 1;
+      const size_t chunk_min = fused ? std::min(nblocks_all, ceil_div(kFusedMinPanels, size_t(d.batch))) : 1;
       const size_t chunk_blocks = std::max(chunk_min, std::min(nblocks_all, budget / panel_bytes));
       for (size_t nb0 = 0; nb0 < nblocks_all; nb0 += chunk_blocks) {
         const size_t nbc = std::min(chunk_blocks, nblocks_all - nb0);
@@ -232,13 +231,13 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
         const long strideBp = (!fused && d.strideB == 0) ? 0 : long(nbc) * panelB;
         BufferPtr bp = rt.alloc(std::max<size_t>(1, bbatch * nbc * size_t(panelB)) * sizeof(float));
         if (!fused && kc > 0)
-          launch(kpb, {d.tb ? nbc : 1, cdiv(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N, kc,
+          launch(kpb, {d.tb ? nbc : 1, ceil_div(size_t(kc), d.tb ? kPK : kPR), size_t(batchB)}, {1, 1, 1}, int(d.tb), N, kc,
                  nbase, int(nbc), B, offB, d.ldb, d.strideB, bp->mem());
         for (int mb0 = 0; mb0 < mblocks; mb0 += group) {
           const int gsize = std::min(group, mblocks - mb0);
           // fused: one work-item per panel runs the whole group; else one per (row block, panel)
           rt.set_profile_tag(tag);
-          launch(kmm, {fused ? 1 : size_t(gsize), cdiv(nbc, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc,
+          launch(kmm, {fused ? 1 : size_t(gsize), ceil_div(nbc, size_t(pcount)), size_t(d.batch)}, {1, 1, 1}, M, N, kc,
                  d.alpha, beta, ap->mem(), strideAp, bp->mem(), long(0), panelB, nb, strideBp, 0, nbase, C, d.offC,
                  d.ldc, d.strideC, mb0, fused ? gsize : 1, int(fused && mb0 == 0 && kc > 0), int(d.tb), B, offB, d.ldb,
                  d.strideB, pcount, int(nbc), ctr);
@@ -254,9 +253,9 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
 // partial products (the remainder is added to the first), then summed in a fixed order.
 bool gemm_cpu_split_k(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
   const Tile& t = Runtime::get().simd() == 8 ? kTile6 : kTile12;
-  const size_t tiles = cdiv(size_t(d.M), t.rm) * cdiv(size_t(d.N), t.nb);
+  const size_t tiles = ceil_div(size_t(d.M), t.rm) * ceil_div(size_t(d.N), t.nb);
   if (d.batch != 1 || d.K < 2 * kSplitMinK || tiles >= kSplitMaxTiles) return false;
-  const int S = int(std::min<size_t>({size_t(kSplitMax), size_t(d.K / kSplitMinK), cdiv(kSplitItems, tiles)}));
+  const int S = int(std::min<size_t>({size_t(kSplitMax), size_t(d.K / kSplitMinK), ceil_div(kSplitItems, tiles)}));
   if (S < 2) return false;
   auto& rt = Runtime::get();
   const int ks = d.K / S, rem = d.K - S * ks;
@@ -274,7 +273,7 @@ bool gemm_cpu_split_k(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
     r.offB = d.offB + long(S) * (d.tb ? ks : long(ks) * d.ldb);
     gemm_cpu_impl(r, A, B, part->mem(), 0);
   }
-  launch(rt.kernel("gemm_cpu", "sum_partials", options(t)), {size_t(d.M), cdiv(size_t(d.N), 16)}, {1, 1}, d.M, d.N, S,
+  launch(rt.kernel("gemm_cpu", "sum_partials", options(t)), {size_t(d.M), ceil_div(size_t(d.N), 16)}, {1, 1}, d.M, d.N, S,
          part->mem(), d.beta, C, d.offC, d.ldc);
   return true;
 }

@@ -177,5 +177,6 @@ void launch(cl_kernel k, const std::vector<size_t>& global, const std::vector<si
 }
 
 inline size_t round_up(size_t x, size_t m) { return (x + m - 1) / m * m; }
+inline size_t ceil_div(size_t a, size_t b) { return (a + b - 1) / b; }
 
 }  // namespace semm
