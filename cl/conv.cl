@@ -87,9 +87,8 @@ __kernel void im2col_rows(long rows, int chunk, __global const float* x, long n0
 
 // One output element of the adjoint of im2col: its column entries added tap by tap, (ky, kx)
 // ascending (the order col2im_rows uses for every element).
-inline float col2im_point(__global const float* colg, int c, int yy, int xx, int kh, int kw, int stride, int pad,
-                          int OH, int OW) {
-  const int P = OH * OW;
+inline float col2im_point(__global const float* colg, long KS, int c, int yy, int xx, int kh, int kw, int stride,
+                          int pad, int OH, int OW) {
   float acc = 0.f;
   for (int ky = 0; ky < kh; ++ky) {
     const int ny = yy + pad - ky;
@@ -97,23 +96,23 @@ inline float col2im_point(__global const float* colg, int c, int yy, int xx, int
     for (int kx = 0; kx < kw; ++kx) {
       const int nx = xx + pad - kx;
       if (nx < 0 || nx % stride || nx / stride >= OW) continue;
-      acc += colg[((c * kh + ky) * kw + kx) * (long)P + (ny / stride) * OW + nx / stride];
+      acc += colg[((c * kh + ky) * kw + kx) * KS + (ny / stride) * OW + nx / stride];
     }
   }
   return acc;
 }
 
 // CPU-shaped adjoint of im2col: one work-item owns the image row (g, c, y) and adds the column
-// entries that read it, tap by tap (deterministic order, no atomics).
+// entries that read it, tap by tap (deterministic order, no atomics). Entry (g, k, p) of col is
+// at g GS + k KS + p: (GS, KS) = (K P, P) for col (G, K, P), (P, G P) for (K, G, P).
 // Stride 2 goes in blocks of 32 outputs, 16 even and 16 odd columns: tap kx feeds the columns of
 // parity (kx + pad) & 1 from 16 consecutive column entries, so each tap is one vector add and
 // every element sums its taps in the same order as col2im_point (the block ends use it; rows
 // under 96 columns keep the tap-by-tap row loop, which is faster there).
-__kernel void col2im_rows(long rows, int chunk, __global const float* col, long n0, int C, int H, int W, int kh, int kw,
-                          int stride, int pad, int OH, int OW, __global float* gx) {
+__kernel void col2im_rows(long rows, int chunk, __global const float* col, long GS, long KS, long n0, int C, int H,
+                          int W, int kh, int kw, int stride, int pad, int OH, int OW, __global float* gx) {
   long r0 = (long)get_global_id(0) * chunk;
   long r1 = min(r0 + chunk, rows);
-  const int P = OH * OW, K = C * kh * kw;
   for (long r = r0; r < r1; ++r) {
     int yy = (int)(r % H);
     long t = r / H;
@@ -121,20 +120,20 @@ __kernel void col2im_rows(long rows, int chunk, __global const float* col, long 
     long g = t / C;
     __global float* o = gx + (((n0 + g) * C + c) * H + yy) * (long)W;
     if (stride == 2 && W >= 96) {  // (narrower rows: too few interior blocks for the point-wise ends)
-      __global const float* colg = col + g * K * (long)P;
+      __global const float* colg = col + g * GS;
       int x0 = 0;
       for (; x0 + 32 <= W; x0 += 32) {
         // the block is interior when every tap's 16 entries lie in [0, OW)
         if (x0 + pad - kw + 1 < 0 || (x0 + 1 + pad) / 2 + 15 >= OW) {
-          for (int j = 0; j < 32; ++j) o[x0 + j] = col2im_point(colg, c, yy, x0 + j, kh, kw, 2, pad, OH, OW);
+          for (int j = 0; j < 32; ++j) o[x0 + j] = col2im_point(colg, KS, c, yy, x0 + j, kh, kw, 2, pad, OH, OW);
           continue;
         }
         float16 e = (float16)(0.f), d = (float16)(0.f);
         for (int ky = 0; ky < kh; ++ky) {
           const int ny = yy + pad - ky;
           if (ny < 0 || (ny & 1) || ny / 2 >= OH) continue;
-          __global const float* cr = colg + (c * kh + ky) * kw * (long)P + (ny / 2) * OW;
-          for (int kx = 0; kx < kw; ++kx, cr += P) {
+          __global const float* cr = colg + (c * kh + ky) * kw * KS + (ny / 2) * OW;
+          for (int kx = 0; kx < kw; ++kx, cr += KS) {
             const int q = (kx + pad) & 1;
             const float16 v = vload16(0, cr + (x0 + q + pad - kx) / 2);
             if (q) d += v;
@@ -146,7 +145,7 @@ __kernel void col2im_rows(long rows, int chunk, __global const float* col, long 
         vstore16((float16)(e.s8, d.s8, e.s9, d.s9, e.sa, d.sa, e.sb, d.sb, e.sc, d.sc, e.sd, d.sd, e.se, d.se, e.sf, d.sf),
                  0, o + x0 + 16);
       }
-      for (; x0 < W; ++x0) o[x0] = col2im_point(colg, c, yy, x0, kh, kw, 2, pad, OH, OW);
+      for (; x0 < W; ++x0) o[x0] = col2im_point(colg, KS, c, yy, x0, kh, kw, 2, pad, OH, OW);
       continue;
     }
     for (int xx = 0; xx < W; ++xx) o[xx] = 0.f;
@@ -156,7 +155,7 @@ __kernel void col2im_rows(long rows, int chunk, __global const float* col, long 
       int oy = ny / stride;
       if (oy >= OH) continue;
       for (int kx = 0; kx < kw; ++kx) {
-        __global const float* cr = col + (g * K + (c * kh + ky) * kw + kx) * (long)P + oy * OW;
+        __global const float* cr = col + g * GS + ((c * kh + ky) * kw + kx) * KS + oy * OW;
         int lo = ceil_div_pos(pad - kx, stride);
         int hiv = W - 1 + pad - kx;
         if (hiv < 0) continue;
@@ -168,4 +167,14 @@ __kernel void col2im_rows(long rows, int chunk, __global const float* col, long 
       }
     }
   }
+}
+
+// dst[o][n*P + p] = src[n][o][p]: (N, O, P) -> (O, N*P). One work-item per (o, n) (CPU flavour: the
+// small-plane weight and stride-2 input gradients).
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void gather_channels(int O, int P, int N, __global const float* src, __global float* dst) {
+  const int o = get_global_id(0), n = get_global_id(1);
+  __global const float* s = src + ((long)n * O + o) * P;
+  __global float* d = dst + ((long)o * N + n) * P;
+  for (int i = 0; i < P; ++i) d[i] = s[i];
 }

@@ -526,15 +526,6 @@ void im2col_t(int C, int H, int W, int OW, int S, int PAD, __global const float*
   }
 }
 
-// dst[o][n*P + p] = src[n][o][p]: (N, O, P) -> (O, N*P). One work-item per (o, n).
-__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
-void gather_channels(int O, int P, int N, __global const float* src, __global float* dst) {
-  const int o = get_global_id(0), n = get_global_id(1);
-  __global const float* s = src + ((long)n * O + o) * P;
-  __global float* d = dst + ((long)o * N + n) * P;
-  for (int i = 0; i < P; ++i) d[i] = s[i];
-}
-
 // Stride 2: dst[plane] = the four phases of src[plane] (H x W), phase (a, b) at dst + (2a+b)*PQ,
 // dst_ab[i][j] = src[2i+a-pad][2j+b-pad] (0 outside) for i < PH, j < Wq; the rest of each phase
 // is zero. One work-item per (plane, row phase a): both column phases from one read of each row

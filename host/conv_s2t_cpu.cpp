@@ -1,11 +1,14 @@
 // The input gradient of a stride-2, pad-0 3x3 convolution with pixels in the lanes
 // (cl/conv_s2t_cpu.cl): the four parity phases of gx as stride-1 convolutions of the
-// zero-bordered gy, both column phases of a row in one work-item.
+// zero-bordered gy, both column phases of a row in one work-item. And onto small gy planes from
+// 128 channels (4 x 4 in SEMM), GEMM + col2im with one GEMM over all images.
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <string>
 
 #include "host/conv_raw.h"
+#include "host/gemm.h"
 
 namespace semm {
 namespace detail {
@@ -57,6 +60,46 @@ bool conv3x3t_s2_px(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   });
   launch(rt.kernel("conv_s2t_cpu", "conv3x3t_s2_px", opts), {CB, size_t(d.H), size_t(d.N)}, {1, 1, 1}, d.C, d.O, d.H,
          d.W, XS, gyb->mem(), wpk->mem(), gx);
+  return true;
+}
+
+namespace {
+std::atomic<int>& small_mode() {
+  static std::atomic<int> mode{env_switch("SEMM_CONV_S2T_SMALL")};
+  return mode;
+}
+// Small gy planes (at most kSmallMaxP pixels) from kSmallMinC channels: one GEMM over all images
+// instead of one per image of 16 columns, which read the whole weight (9.4 MB at 512 channels)
+// per image. In-run alternation against that (2-core AVX-512 Xeon, speed ratios), c512 9^2
+// batch 1 / 4 / 18: 1.16 / 1.41 / 1.87 (1.13 / 1.19 / 1.83 with the GEMM's K chunks). Onto 17^2
+// (gy 8^2, 64 columns an image) batch 2 / 4 1.08 / 1.17 but 18 0.88-0.95, 33^2 0.96-0.99: not
+// there (a choice by batch size would give results that depend on it).
+constexpr int kSmallMaxP = 16, kSmallMinC = 128;
+// Image groups: at most kGroupCols columns (at least one image) and kGroupBytes of columns.
+constexpr size_t kGroupCols = 4096, kGroupBytes = size_t(64) << 20;
+}  // namespace
+
+int set_conv_s2t_small(int mode) { return small_mode().exchange(mode); }
+
+bool conv3x3t_s2_small(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
+  const int mode = small_mode().load();
+  const int P = d.OH * d.OW, K9 = d.C * 9, NP = d.N * P;
+  if (mode == 0 || d.kh != 3 || d.kw != 3 || d.stride != 2 || (mode == 1 && (d.C < kSmallMinC || P > kSmallMaxP)))
+    return false;
+  auto& rt = Runtime::get();
+  BufferPtr g2 = rt.alloc(size_t(d.O) * NP * sizeof(float));  // gy channel-major, (O, N P)
+  launch(rt.kernel("conv", "gather_channels"), {size_t(d.O), size_t(d.N)}, {1, 1}, d.O, P, d.N, gy, g2->mem());
+  const size_t per_image = size_t(K9) * P * sizeof(float);
+  const int G = int(std::max<size_t>(1, std::min({size_t(d.N), kGroupBytes / per_image, kGroupCols / P})));
+  BufferPtr col = rt.alloc(size_t(K9) * G * P * sizeof(float));
+  for (int n0 = 0; n0 < d.N; n0 += G) {
+    const int gs = std::min(G, d.N - n0);
+    GemmDesc g;  // col (9C, gs P) = W^T (9C, O) x gy columns n0 P .. (n0 + gs) P
+    g.ta = true, g.M = K9, g.N = gs * P, g.K = d.O, g.lda = K9, g.ldb = NP, g.ldc = gs * P, g.offB = long(n0) * P;
+    g.whole_k = true;  // the same sums at any batch size
+    gemm_cpu(g, w, g2->mem(), col->mem());
+    col2im(d, col->mem(), n0, gs, gx, true);
+  }
   return true;
 }
 

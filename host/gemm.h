@@ -19,6 +19,9 @@ struct GemmDesc {
   long offA = 0, offB = 0, offC = 0;
   int batch = 1;
   long strideA = 0, strideB = 0, strideC = 0;
+  // CPU: one K chunk and no K split, so every element of C adds its K products in order whatever
+  // M and N (a result that must not depend on how many columns, e.g. images, one call takes)
+  bool whole_k = false;
 };
 
 // Dispatches on Runtime::flavor(): CPU-shaped (gemm_cpu) or GPU-shaped (gemm_gpu).

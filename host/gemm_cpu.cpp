@@ -177,7 +177,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   if (small_m) kc_cap = small_kc;
   const size_t kc_min = small_m ? small_kc : kMinKC;
   const int kc_max = int(std::min<size_t>(size_t(kc_cap), std::max<size_t>(kc_min, a_budget / a_row_bytes)));
-  const int nk = std::max(1, int(ceil_div(size_t(K), size_t(kc_max))));
+  const int nk = d.whole_k ? 1 : std::max(1, int(ceil_div(size_t(K), size_t(kc_max))));
   const int kc_even = int(ceil_div(size_t(K), size_t(nk)));
   // LPANEL (see the top): all row blocks in one group, the A chunk well within L3.
   const size_t a_chunk_bytes = size_t(mblocks) * rm * std::max(kc_even, 1) * sizeof(float);
@@ -282,7 +282,7 @@ bool gemm_cpu_split_k(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
 
 void gemm_cpu(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C) {
   if (d.M <= 0 || d.N <= 0 || d.batch <= 0) return;
-  if (gemm_cpu_split_k(d, A, B, C)) return;
+  if (!d.whole_k && gemm_cpu_split_k(d, A, B, C)) return;
   gemm_cpu_impl(d, A, B, C, 0);
 }
 

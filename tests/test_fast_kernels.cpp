@@ -558,6 +558,41 @@ TEST_CASE("the stride-2 input gradient with pixels in the lanes takes every pad-
   }
 }
 
+// The small-plane path (gy gathered channel-major, one GEMM per group of images, col2im from the
+// (9C, images, pixels) columns) against the reference on every stride-2 case, and bit for bit
+// against each image run alone (its GEMM takes all images' columns at once, so its sums must not
+// depend on how many there are: a reconstruction equals frame 0 of an interpolation).
+TEST_CASE("the stride-2 input gradient as one GEMM over the images takes every stride-2 case") {
+  std::mt19937 g(97);
+  const int was = detail::set_conv_s2t_small(2);
+  std::vector<ConvCase> cases = conv_cases();
+  cases.push_back({5, 130, 300, 9, 9, 0, 2});  // 4 x 4 gy from 128 channels (the default), 80 columns
+  // ... 9C >= 4096 rows: one image (16 columns) would take K chunks of 288, nine (144) one chunk
+  cases.push_back({9, 456, 520, 9, 9, 0, 2});
+  for (const ConvCase& c : cases) {
+    if (c.stride != 2) continue;
+    const ConvDesc d = conv_desc(c);
+    INFO("N=" << c.N << " C=" << c.C << " O=" << c.O << " H=" << c.H << " W=" << c.W << " pad " << c.pad);
+    CHECK(run_conv_case(c, Pass::BwdData, g) == 0);
+    const size_t nx1 = size_t(c.C) * c.H * c.W, ny1 = size_t(c.O) * d.OH * d.OW;
+    BufferPtr gy = upload(randv(c.N * ny1, g)), w = upload(randv(size_t(c.O) * c.C * 9, g));
+    BufferPtr all = upload(std::vector<float>(c.N * nx1, NAN));
+    REQUIRE(detail::conv3x3t_s2_small(d, gy->mem(), w->mem(), all->mem()));
+    const std::vector<float> hall = download(all, c.N * nx1), hgy = download(gy, c.N * ny1);
+    ConvDesc d1 = d;
+    d1.N = 1;
+    int differ = 0;
+    for (int n = 0; n < c.N; ++n) {
+      BufferPtr gy1 = upload(std::vector<float>(hgy.begin() + n * ny1, hgy.begin() + (n + 1) * ny1));
+      BufferPtr one = upload(std::vector<float>(nx1, NAN));
+      REQUIRE(detail::conv3x3t_s2_small(d1, gy1->mem(), w->mem(), one->mem()));
+      differ += std::memcmp(download(one, nx1).data(), hall.data() + n * nx1, nx1 * sizeof(float)) != 0;
+    }
+    CHECK(differ == 0);
+  }
+  detail::set_conv_s2t_small(was);
+}
+
 TEST_CASE("the stride-2 weight gradient with out channels in the lanes takes every pad-0 case") {
   std::mt19937 g(89);
   SimdScope scope(16);  // (16-float devices only)
