@@ -73,8 +73,11 @@ constexpr int kSmallMKC = 256, kSmallMMax = 256, kSmallMMinN = 4096;
 // Xeon, in-run alternation against L2-sized chunks, speed ratios, chunks of 128 / 288): m64 n16384
 // k576 1.36 / 1.29, m64 n65536 k576 1.30 / 1.35, m128 n16384 k1152 1.06 / 1.12, m128 n65536 k1152
 // 1.04 / 1.13, m256 n4096 k2304 0.92 / 0.99; 192 and 384 against 288 0.98-1.04 and 0.98-1.00;
-// from 256 columns (m512 n64 k4608 as C^T, m128 n1024 k1152) 0.76-0.93, so not there.
-constexpr int kSmallMKC16 = 288, kSmallMMax16 = 128;
+// from 256 columns (m512 n64 k4608 as C^T, m128 n1024 k1152) 0.76-0.93, so not there. From 8192
+// columns (kSmallMMinN16): whole K against the chunks m128 n4096 k1152 1.05-1.09, m64 n4608 k512
+// (a stride-2 input gradient as C^T) 1.04-1.05, m64 n4096 k576 1.01; m64 n8192 k576 1.02 but
+// m128 n8192 k1152 0.90, m64 n16384 k576 0.80.
+constexpr int kSmallMKC16 = 288, kSmallMMax16 = 128, kSmallMMinN16 = 8192;
 constexpr size_t kL2Ref = size_t(2) << 20;          // the L2 the constants here were tuned on
 constexpr size_t kL2Budget = size_t(1) << 20;       // bytes of packed A kept hot per core (of kL2Ref)
 constexpr size_t kFusedMinPanels = 16;              // fused packing needs this many (panel, batch) items
@@ -172,7 +175,7 @@ void gemm_cpu_impl(const GemmDesc& d, cl_mem A, cl_mem B, cl_mem C, int ctr) {
   // 6 x 16 tile, few rows, many panels (the convolution shapes): panels of at most kSmallMKC k's,
   // half of a 32 KiB L1, so a panel stays in L1 across its row blocks.
   const bool narrow = nb == kTile6.nb;  // the 8-float tile
-  const bool small_m = M <= (narrow ? kSmallMMax : kSmallMMax16) && N >= kSmallMMinN;
+  const bool small_m = M <= (narrow ? kSmallMMax : kSmallMMax16) && N >= (narrow ? kSmallMMinN : kSmallMMinN16);
   const int small_kc = narrow ? kSmallMKC : kSmallMKC16;
   if (small_m) kc_cap = small_kc;
   const size_t kc_min = small_m ? small_kc : kMinKC;
