@@ -58,7 +58,20 @@ struct Sweep {
   }
 };
 
-Tensor accumulate(const Tensor& a, const Tensor& b) { return a.defined() ? ops::add(a, b) : b; }
+// The sum of two gradients of one tensor. Without create_graph, a partial sum that nothing else
+// refers to (its handle is the sweep's map entry, its buffer that handle's alone) takes the next
+// term in place: no new buffer, and the sum's pass writes lines it has just read instead of
+// fresh ones (paper-config training iteration, 4 alternations: 6.07-6.58 s against 6.36-8.29,
+// the pool's peak 3498 against 3790 MiB).
+Tensor accumulate(const Tensor& a, const Tensor& b, bool create_graph) {
+  if (!a.defined()) return b;
+  if (!create_graph && a.impl_ptr().use_count() == 1 && a.impl()->buf.use_count() == 1 && !a.grad_fn() &&
+      a.shape() == b.shape()) {
+    ops::detail::add_into(a, b);
+    return a;
+  }
+  return ops::add(a, b);
+}
 
 // Runs the sweep; targets are the tensors whose gradients are wanted. Returns their grads.
 std::unordered_map<TensorImpl*, Tensor> run(const std::vector<Tensor>& outputs, const std::vector<Tensor>& grad_outs,
@@ -76,7 +89,7 @@ std::unordered_map<TensorImpl*, Tensor> run(const std::vector<Tensor>& outputs, 
     if (need) needed.insert(t);
   }
   std::unordered_map<TensorImpl*, Tensor> grads;
-  for (size_t i = 0; i < outputs.size(); ++i) grads[outputs[i].impl()] = accumulate(grads[outputs[i].impl()], grad_outs[i]);
+  for (size_t i = 0; i < outputs.size(); ++i) grads[outputs[i].impl()] = accumulate(grads[outputs[i].impl()], grad_outs[i], create_graph);
 
   std::unique_ptr<NoGrad> guard;
   if (!create_graph) guard = std::make_unique<NoGrad>();
@@ -107,7 +120,7 @@ std::unordered_map<TensorImpl*, Tensor> run(const std::vector<Tensor>& outputs, 
       if (gin[i].shape() != in.shape())
         throw std::logic_error(std::string("backward of ") + node.name + ": gradient shape " +
                                shape_str(gin[i].shape()) + " != input shape " + shape_str(in.shape()));
-      grads[in.impl()] = accumulate(grads[in.impl()], gin[i]);
+      grads[in.impl()] = accumulate(grads[in.impl()], gin[i], create_graph);
     }
   }
   return result;

@@ -89,6 +89,8 @@ std::tuple<size_t, size_t, int> elementwise_launch(long n);
 void unary_raw(int op, const Tensor& x, const Tensor& y, float a, float b);
 Tensor unary_new(int op, const Tensor& x, float a, float b);
 void fill_raw(const Tensor& y, float v);
+// a += b in place (same shape; not recorded): for a tensor nothing else refers to
+void add_into(const Tensor& a, const Tensor& b);
 }  // namespace detail
 
 }  // namespace semm::ops

@@ -114,6 +114,10 @@ Tensor unary_new(int op, const Tensor& x, float a, float b) {
   return y;
 }
 void fill_raw(const Tensor& y, float v) { unary_raw(U_FILL, y, y, v, 0.f); }
+void add_into(const Tensor& a, const Tensor& b) {
+  if (a.shape() != b.shape()) throw std::invalid_argument("add_into: " + shape_str(a.shape()) + " += " + shape_str(b.shape()));
+  binary_raw(B_ADD, a, b, a);  // (each element read, then written by the same work-item)
+}
 }  // namespace detail
 
 using detail::unary_new;

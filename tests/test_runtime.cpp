@@ -219,6 +219,26 @@ TEST_CASE("tape: no_grad, detach, accumulation, grad() and NoWeightGradients") {
   CHECK(!w.grad().defined());
 }
 
+// Without create_graph the sweep adds a tensor's gradient terms in place when nothing else refers
+// to the partial sum; a term that is someone else's tensor (the caller's grad_out, a gradient a
+// rule returned for two inputs, a view of another) must come out unchanged.
+TEST_CASE("tape: gradients summed in place leave tensors the sweep does not own intact") {
+  Tensor x = Tensor::from_host({1.f, -2.f, 3.f, 0.5f}, {1, 1, 2, 2}, true);
+  Tensor go = Tensor::from_host({0.5f, 1.f, -1.f, 2.f}, {1, 1, 2, 2});
+  // add's backward hands the same g to both inputs, here one tensor: grad = 2 go, go intact
+  backward(ops::add(x, x), go);
+  CHECK(x.grad().to_host() == std::vector<float>{1.f, 2.f, -2.f, 4.f});
+  CHECK(go.to_host() == std::vector<float>{0.5f, 1.f, -1.f, 2.f});
+  x.zero_grad();
+  // four uses: the later terms go into the first in place; one use through a view
+  Tensor y = ops::add(ops::add(ops::scale(x, 2.f), ops::scale(x, 3.f)),
+                      ops::add(ops::mul(x, x), ops::reshape(ops::reshape(x, {4}), {1, 1, 2, 2})));
+  Tensor gy = Tensor::from_host({1.f, 1.f, 1.f, 1.f}, {1, 1, 2, 2});
+  backward(y, gy);
+  CHECK(x.grad().to_host() == std::vector<float>{8.f, 2.f, 12.f, 7.f});  // 2 + 3 + 2x + 1
+  CHECK(gy.to_host() == std::vector<float>{1.f, 1.f, 1.f, 1.f});
+}
+
 TEST_CASE("end to end: a conv net trained by Adam lowers its loss, deterministically") {
   auto r1 = train_convnet_demo(30, 7, 2, 17);
   auto r2 = train_convnet_demo(30, 7, 2, 17);
