@@ -137,3 +137,25 @@ void lrelu_grad_plane_sums(long planes, int chunk, int S, __global const float* 
     ps[p] = lanes_total(sum, ts);
   }
 }
+
+// ps[p] = the sum over plane p of a * b (planes of S floats; each product rounded as binary_planes'
+// B_MUL rounds it), 16 Kahan lanes as reduce_sum_runs: the gradient of a per-plane factor.
+__kernel __attribute__((reqd_work_group_size(1, 1, 1)))
+void mul_plane_sums(long planes, int chunk, int S, __global const float* a, __global const float* b,
+                    __global float* ps) {
+  const long p0 = (long)get_global_id(0) * chunk, p1 = min(p0 + chunk, planes);
+  for (long p = p0; p < p1; ++p) {
+    __global const float* as = a + p * S;
+    __global const float* bs = b + p * S;
+    float16 sum = (float16)(0.f), comp = (float16)(0.f);
+    float ts = 0.f, tc = 0.f;
+    int s = 0;
+    for (; s + 16 <= S; s += 16) KAHAN16(sum, comp, vload16(0, as + s) * vload16(0, bs + s));
+    for (; s < S; ++s) {
+      const float v = as[s] * bs[s] - tc, t = ts + v;
+      tc = (t - ts) - v;
+      ts = t;
+    }
+    ps[p] = lanes_total(sum, ts);
+  }
+}

@@ -149,11 +149,39 @@ Tensor sub(const Tensor& a, const Tensor& b) {
   });
 }
 
+namespace {
+// (N, C, 1...) sums over each plane of a * b, a and b of one (N, C, S...) shape, in one pass (CPU
+// flavour), recorded with its own gradients (the per-plane sums broadcast back, times the other).
+Tensor plane_dots(const Tensor& a, const Tensor& b) {
+  NCS v = ncs(a.shape());
+  Shape ps_shape(a.shape().size(), 1);
+  ps_shape[0] = a.shape()[0], ps_shape[1] = a.shape()[1];
+  Tensor ps = Tensor::empty(ps_shape);
+  const long planes = long(v.n * v.c), chunk = plane_chunk(planes, v.s);
+  launch(Runtime::get().kernel("reduce", "mul_plane_sums"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
+         int(chunk), int(v.s), a.mem(), b.mem(), ps.mem());
+  return record(ps, "plane_dots", {a, b}, [a, b](const Tensor& u, const std::vector<bool>& need) {
+    return std::vector<Tensor>{need[0] ? mul(b, u) : Tensor(), need[1] ? mul(a, u) : Tensor()};
+  });
+}
+// The gradient of a factor of a product: sum_to(g * other, target). Where the factor is one value
+// per plane (modulation, per-channel scales) of a full product, the sums come from one pass
+// instead of a product tensor and a reduction over it (paper-config training iteration, serialised
+// profile: binary_planes + reduce_sum_runs 971 -> 845 ms, plus 45 ms of mul_plane_sums).
+Tensor factor_grad(const Tensor& g, const Tensor& other, const Shape& target) {
+  const Shape& gs = g.shape();
+  const bool per_plane = Runtime::get().flavor() == KernelFlavor::Cpu && other.shape() == gs && target.size() == gs.size() &&
+                         gs.size() >= 3 && ncs(gs).s >= 64 && ncs(target).s == 1 &&
+                         (target[0] == 1 || target[0] == gs[0]) && (target[1] == 1 || target[1] == gs[1]);
+  return sum_to(per_plane ? plane_dots(g, other) : mul(g, other), target);
+}
+}  // namespace
+
 Tensor mul(const Tensor& a, const Tensor& b) {
   Tensor out = binary_new(B_MUL, a, b, "mul");
   return record(out, "mul", {a, b}, [a, b](const Tensor& g, const std::vector<bool>& need) {
-    return std::vector<Tensor>{need[0] ? sum_to(mul(g, b), a.shape()) : Tensor(),
-                               need[1] ? sum_to(mul(g, a), b.shape()) : Tensor()};
+    return std::vector<Tensor>{need[0] ? factor_grad(g, b, a.shape()) : Tensor(),
+                               need[1] ? factor_grad(g, a, b.shape()) : Tensor()};
   });
 }
 

@@ -46,6 +46,14 @@ std::vector<OpCase> table() {
              [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a * b; }); }};
   mul.second_order = true, mul.so_x = 0, mul.so_w = 1;
   t.push_back(mul);
+  // planes of >= 64 (81 = 5 vectors + 1): the per-plane factor's gradient from one pass
+  // (plane_dots), also under create_graph; the factor first, and one shared over the batch
+  OpCase mp{"mul_bcast_planes", {{2, 3, 9, 9}, {2, 3, 1, 1}}, [](const V& x) { return ops::mul(x[0], x[1]); },
+            [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a * b; }); }};
+  mp.second_order = true, mp.so_x = 0, mp.so_w = 1;
+  t.push_back(mp);
+  t.push_back({"mul_planes_factor_first", {{1, 2, 1, 1}, {3, 2, 17, 5}}, [](const V& x) { return ops::mul(x[0], x[1]); },
+               [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a * b; }); }});
   t.push_back({"div", {{1, 65}, {1, 65}}, [](const V& x) { return ops::div(x[0], x[1]); },
                [](const RV& x) { return R::binary(x[0], x[1], [](double a, double b) { return a / b; }); },
                {Gen::Normal, Gen::Positive}});
