@@ -73,13 +73,17 @@ __kernel void binary(int op, long n, int chunk, int C, int S,
   }
 }
 
-// y = act(x + bias[c]) with act = leaky ReLU (slope) times gain; x (N, C, S).
+// y = act((x + noise[n][s]) + bias[c]) with act = leaky ReLU (slope) times gain; x (N, C, S), the
+// noise (N or 1, 1, S; batch stride NSN = S or 0) shared by the channels (StyleGAN2's noise
+// injection, added in the order the separate add then bias would add).
 __kernel void bias_lrelu(long n, int chunk, int C, int S, __global const float* x, __global const float* bias,
-                         int has_bias, float slope, float gain, __global float* y) {
+                         int has_bias, __global const float* noise, int has_noise, long NSN, float slope,
+                         float gain, __global float* y) {
   long i0 = (long)get_global_id(0) * chunk;
   long i1 = min(i0 + chunk, n);
   for (long i = i0; i < i1; ++i) {
-    float v = x[i] + (has_bias ? bias[(i / S) % C] : 0.f);
+    float v = has_noise ? x[i] + noise[i / ((long)C * S) * NSN + i % S] : x[i];
+    v = v + (has_bias ? bias[(i / S) % C] : 0.f);
     y[i] = (v > 0.f ? v : v * slope) * gain;
   }
 }
@@ -129,16 +133,24 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void binary_planes(int o
   }
 }
 
-// Plane-wise bias + leaky ReLU: one bias value per (n, c) plane.
+// Plane-wise bias + leaky ReLU: one bias value per (n, c) plane (and the noise as in bias_lrelu).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bias_lrelu_planes(long planes, int chunk, int C, int S, __global const float* x,
-                                __global const float* bias, int has_bias, float slope, float gain,
-                                __global float* y) {
+                                __global const float* bias, int has_bias, __global const float* noise,
+                                int has_noise, long NSN, float slope, float gain, __global float* y) {
   long p0 = (long)get_global_id(0) * chunk;
   long p1 = min(p0 + chunk, planes);
   for (long p = p0; p < p1; ++p) {
     float bv = has_bias ? bias[p % C] : 0.f;
     __global const float* xp = x + p * S;
     __global float* yp = y + p * S;
+    if (has_noise) {
+      __global const float* np = noise + (p / C) * NSN;
+      for (int s = 0; s < S; ++s) {
+        float v = (xp[s] + np[s]) + bv;
+        yp[s] = (v > 0.f ? v : v * slope) * gain;
+      }
+      continue;
+    }
     for (int s = 0; s < S; ++s) {
       float v = xp[s] + bv;
       yp[s] = (v > 0.f ? v : v * slope) * gain;

@@ -41,7 +41,10 @@ Tensor mean_all(const Tensor& x);  // shape {1}
 
 // ---- activations and normalisation ----------------------------------------------------------
 // y = leaky_relu(x + bias[c], slope) * gain; bias (C) may be undefined. StyleGAN2's fused lrelu.
-Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope = 0.2f, float gain = 1.4142135623730951f);
+// noise (N, 1, H, W), if defined, is added first, shared by the channels: bias_lrelu(add(x, noise),
+// bias) in one pass (StyleGAN2's noise injection).
+Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope = 0.2f, float gain = 1.4142135623730951f,
+                  const Tensor& noise = Tensor());
 // gy * (y > 0 ? gain : slope * gain): the leaky-ReLU backward, linear in gy (y is a constant).
 Tensor lrelu_backward(const Tensor& gy, const Tensor& y, float slope, float gain);
 // ... and its sums over each (n, c) plane, shape (N, C, 1, ...), from one pass (CPU flavour; the

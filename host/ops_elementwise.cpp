@@ -389,10 +389,15 @@ Tensor mean_all(const Tensor& x) { return scale(sum_all(x), 1.f / float(x.numel(
 
 // ---- activations ------------------------------------------------------------------------------
 
-Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope, float gain) {
+Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope, float gain, const Tensor& noise) {
   NCS v = ncs(x.shape());
   if (bias.defined() && bias.numel() != v.c)
     throw std::invalid_argument("bias_lrelu: bias " + shape_str(bias.shape()) + " for input " + shape_str(x.shape()));
+  if (noise.defined() && (noise.rank() != x.rank() || x.rank() < 3 || (noise.dim(0) != x.dim(0) && noise.dim(0) != 1) ||
+                          noise.dim(1) != 1 || ncs(noise.shape()).s != v.s))
+    throw std::invalid_argument("bias_lrelu: noise " + shape_str(noise.shape()) + " for input " + shape_str(x.shape()));
+  const cl_mem nz = noise.defined() ? noise.mem() : x.mem();
+  const long nsn = noise.defined() && noise.dim(0) == x.dim(0) ? long(v.s) : 0L;
   Tensor y = Tensor::empty(x.shape());
   long n = long(x.numel());
   auto& rt = Runtime::get();
@@ -400,26 +405,29 @@ Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope, float gain) 
     long planes = long(v.n * v.c);
     long chunk = plane_chunk(planes, v.s);
     launch(rt.kernel("elementwise", "bias_lrelu_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
-           int(chunk), int(v.c), int(v.s), x.mem(), bias.defined() ? bias.mem() : x.mem(), int(bias.defined()), slope,
-           gain, y.mem());
+           int(chunk), int(v.c), int(v.s), x.mem(), bias.defined() ? bias.mem() : x.mem(), int(bias.defined()), nz,
+           int(noise.defined()), nsn, slope, gain, y.mem());
   } else {
   auto [global, local, chunk] = detail::elementwise_launch(n);
   launch(Runtime::get().kernel("elementwise", "bias_lrelu"), {global}, {local}, n, chunk, int(v.c), int(v.s), x.mem(),
-         bias.defined() ? bias.mem() : x.mem(), int(bias.defined()), slope, gain, y.mem());
+         bias.defined() ? bias.mem() : x.mem(), int(bias.defined()), nz, int(noise.defined()), nsn, slope, gain, y.mem());
   }
   Tensor yc = y.detach();
-  Shape bshape = bias.defined() ? bias.shape() : Shape{};
+  Shape bshape = bias.defined() ? bias.shape() : Shape{}, nshape = noise.defined() ? noise.shape() : Shape{};
   Shape xshape = x.shape();
-  return record(y, "bias_lrelu", {x, bias}, [yc, slope, gain, bshape, xshape](const Tensor& g, const std::vector<bool>& need) {
+  return record(y, "bias_lrelu", {x, bias, noise}, [yc, slope, gain, bshape, nshape, xshape](const Tensor& g, const std::vector<bool>& need) {
     Shape per_c(xshape.size(), 1);
     per_c[1] = xshape[1];
+    Tensor gx, gb;
     if (need[1] && Runtime::get().flavor() == KernelFlavor::Cpu && ncs(xshape).s >= 64) {
       // the mask multiply and the per-plane sums of the bias gradient in one pass
-      auto [gx, ps] = lrelu_backward_plane_sums(g, yc, slope, gain);
-      return std::vector<Tensor>{gx, reshape(sum_to(ps, per_c), bshape)};
+      auto [gxp, ps] = lrelu_backward_plane_sums(g, yc, slope, gain);
+      gx = gxp, gb = reshape(sum_to(ps, per_c), bshape);
+    } else {
+      gx = lrelu_backward(g, yc, slope, gain);
+      if (need[1]) gb = reshape(sum_to(gx, per_c), bshape);
     }
-    Tensor gx = lrelu_backward(g, yc, slope, gain);
-    return std::vector<Tensor>{gx, need[1] ? reshape(sum_to(gx, per_c), bshape) : Tensor()};
+    return std::vector<Tensor>{gx, gb, need[2] ? sum_to(gx, nshape) : Tensor()};
   });
 }
 

@@ -17,6 +17,7 @@ namespace R = semm::ref;
 namespace {
 R::T ew(const R::T& a, const std::function<double(double)>& f) { return R::unary(a, f); }
 const double kSqrt2 = std::sqrt(2.0);
+const float kSqrt2f = 1.4142135623730951f;
 
 std::vector<float> blur_kernel(std::vector<float> k1, float gain) {
   std::vector<float> k;
@@ -105,6 +106,42 @@ std::vector<OpCase> table() {
             [](const RV& x) { return R::bias_lrelu(x[0], &x[1], 0.2, kSqrt2); }, {Gen::AwayFromZero, Gen::Normal}};
   bl.gen = {Gen::AwayFromZero, Gen::Normal};
   t.push_back(bl);
+  // ... with StyleGAN2's noise (N, 1, H, W) added first, shared by the channels: planes of >= 64
+  // (the plane kernel; squared, so the incoming gradient depends on the noise), short planes (the
+  // element kernel), one noise map for the whole batch
+  auto noisy = [](const RV& x, double bscale, bool sq) {
+    R::T b = x[1];
+    for (auto& v : b.v) v *= bscale;
+    R::T y = R::bias_lrelu(R::binary(x[0], x[2], [](double a, double c) { return a + c; }), &b, 0.2, kSqrt2);
+    if (sq)
+      for (auto& v : y.v) v *= v;
+    return y;
+  };
+  OpCase bn{"bias_noise_lrelu_planes_sq", {{2, 3, 9, 9}, {3}, {2, 1, 9, 9}},
+            [](const V& x) {
+              Tensor y = ops::bias_lrelu(x[0], ops::scale(x[1], 0.1f), 0.2f, kSqrt2f, ops::scale(x[2], 0.1f));
+              return ops::mul(y, y);
+            },
+            [noisy](const RV& x) {
+              RV s = x;
+              for (auto& v : s[2].v) v *= 0.1;
+              return noisy(s, 0.1, true);
+            }};
+  bn.gen = {Gen::AwayFromZero, Gen::Normal, Gen::Normal};
+  bn.second_order = true, bn.so_x = 0, bn.so_w = 2;
+  t.push_back(bn);
+  OpCase bs{"bias_noise_lrelu_short", {{2, 3, 3, 5}, {3}, {2, 1, 3, 5}},
+            [](const V& x) { return ops::bias_lrelu(x[0], ops::scale(x[1], 0.1f), 0.2f, kSqrt2f, ops::scale(x[2], 0.1f)); },
+            [noisy](const RV& x) {
+              RV s = x;
+              for (auto& v : s[2].v) v *= 0.1;
+              return noisy(s, 0.1, false);
+            }};
+  bs.gen = {Gen::AwayFromZero, Gen::Normal, Gen::Normal};
+  t.push_back(bs);
+  OpCase bsh = bs;
+  bsh.name = "bias_noise_lrelu_shared", bsh.inputs = {{3, 2, 9, 9}, {2}, {1, 1, 9, 9}};
+  t.push_back(bsh);
   // planes of >= 64 (81 = 5 vectors + 1): the CPU backward's mask multiply fused with the bias
   // gradient's per-plane sums (lrelu_backward_plane_sums), also under create_graph. Squared, so
   // the incoming gradient depends on the bias; the bias scaled by 0.1 keeps x + b off the kink.
