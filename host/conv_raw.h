@@ -127,8 +127,8 @@ int set_conv_wa(int mode);
 void col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx, bool images_inner = false);
 // gx = the input gradient of a stride-2 3x3 convolution onto small gy planes (at most 256 pixels)
 // as one GEMM over all images (gy gathered channel-major) and col2im, where the mode takes d;
-// false otherwise. Mode 0 never (as SEMM_CONV_S2T_SMALL=0), 1 from 128 channels (the default),
-// 2 every stride-2 case.
+// false otherwise. Mode 0 never (as SEMM_CONV_S2T_SMALL=0), 1 from 128 channels onto 4 x 4 gy
+// planes on 16-float devices (the default), 2 every stride-2 case.
 bool conv3x3t_s2_small(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 int set_conv_s2t_small(int mode);
 }  // namespace detail

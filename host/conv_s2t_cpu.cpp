@@ -73,7 +73,8 @@ std::atomic<int>& small_mode() {
 // per image. In-run alternation against that (2-core AVX-512 Xeon, speed ratios), c512 9^2
 // batch 1 / 4 / 18: 1.16 / 1.41 / 1.87 (1.13 / 1.19 / 1.83 with the GEMM's K chunks). Onto 17^2
 // (gy 8^2, 64 columns an image) batch 2 / 4 1.08 / 1.17 but 18 0.88-0.95, 33^2 0.96-0.99: not
-// there (a choice by batch size would give results that depend on it).
+// there (a choice by batch size would give results that depend on it). 16-float devices only: on
+// a 2-core Zen 3 (8 floats, K in chunks) c512 9^2 batch 4 read 1.06-1.15x, batch 18 0.88-0.95x.
 constexpr int kSmallMaxP = 16, kSmallMinC = 128;
 // Image groups: at most kGroupCols columns (at least one image) and kGroupBytes of columns.
 constexpr size_t kGroupCols = 4096, kGroupBytes = size_t(64) << 20;
@@ -84,9 +85,10 @@ int set_conv_s2t_small(int mode) { return small_mode().exchange(mode); }
 bool conv3x3t_s2_small(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
   const int mode = small_mode().load();
   const int P = d.OH * d.OW, K9 = d.C * 9, NP = d.N * P;
-  if (mode == 0 || d.kh != 3 || d.kw != 3 || d.stride != 2 || (mode == 1 && (d.C < kSmallMinC || P > kSmallMaxP)))
-    return false;
   auto& rt = Runtime::get();
+  if (mode == 0 || d.kh != 3 || d.kw != 3 || d.stride != 2 ||
+      (mode == 1 && (rt.simd() != 16 || d.C < kSmallMinC || P > kSmallMaxP)))
+    return false;
   BufferPtr g2 = rt.alloc(size_t(d.O) * NP * sizeof(float));  // gy channel-major, (O, N P)
   launch(rt.kernel("conv", "gather_channels"), {size_t(d.O), size_t(d.N)}, {1, 1}, d.O, P, d.N, gy, g2->mem());
   const size_t per_image = size_t(K9) * P * sizeof(float);
