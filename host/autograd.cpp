@@ -89,7 +89,8 @@ std::unordered_map<TensorImpl*, Tensor> run(const std::vector<Tensor>& outputs, 
     if (need) needed.insert(t);
   }
   std::unordered_map<TensorImpl*, Tensor> grads;
-  for (size_t i = 0; i < outputs.size(); ++i) grads[outputs[i].impl()] = accumulate(grads[outputs[i].impl()], grad_outs[i], create_graph);
+  for (size_t i = 0; i < outputs.size(); ++i)
+    grads[outputs[i].impl()] = accumulate(grads[outputs[i].impl()], grad_outs[i], create_graph);
 
   std::unique_ptr<NoGrad> guard;
   if (!create_graph) guard = std::make_unique<NoGrad>();

@@ -541,9 +541,9 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y) 
 }
 
 bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx) {
-  // Stride 2: few channels on the pixel-lane or out-channel kernel, 4 x 4 gy on one GEMM over the
-  // images, otherwise GEMM + col2im per image
-  // (faster from 128 channels than both, and than an earlier phase kernel).
+  // Stride 2: few channels on the pixel-lane or out-channel kernel, 4 x 4 gy from 128 channels on
+  // one GEMM over the images, the rest declined to GEMM + col2im per image (from 128 channels
+  // faster than both kernels and than an earlier phase kernel).
   if (is_direct_3x3(d, 2) && detail::conv3x3t_s2_px(d, gy, w, gx)) return true;
   if (is_direct_3x3(d, 2) && oc_s2t_applies(d)) return conv3x3t_s2_oc(d, gy, w, gx), true;
   if (is_direct_3x3(d, 2) && detail::conv3x3t_s2_small(d, gy, w, gx)) return true;
@@ -579,8 +579,7 @@ bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, c
     launch(rt.kernel("conv_direct_cpu", "im2col_t", options()), {size_t(P), size_t(d.N)}, {1, 1}, d.C, d.H, d.W, d.OW,
            d.stride, d.pad, x, colT->mem());
     BufferPtr g2 = rt.alloc(size_t(d.O) * NP * sizeof(float));
-    launch(rt.kernel("conv", "gather_channels"), {size_t(d.O), size_t(d.N)}, {1, 1}, d.O, P, d.N,
-           gy, g2->mem());
+    launch(rt.kernel("conv", "gather_channels"), {size_t(d.O), size_t(d.N)}, {1, 1}, d.O, P, d.N, gy, g2->mem());
     GemmDesc g;
     g.M = d.O, g.N = K9, g.K = NP, g.lda = NP, g.ldb = K9, g.ldc = K9;
     gemm_cpu(g, g2->mem(), colT->mem(), gw);

@@ -61,7 +61,8 @@ void detail::col2im(const ConvDesc& d, cl_mem col, int n0, int g, cl_mem gx, boo
     long rows = long(g) * d.C * d.H;
     size_t chunk = row_chunk(rows, d.W * d.kh * d.kw);
     launch(Runtime::get().kernel("conv", "col2im_rows"), {(size_t(rows) + chunk - 1) / chunk}, {1}, rows, int(chunk), col,
-           images_inner ? P : col_k(d) * P, images_inner ? g * P : P, long(n0), d.C, d.H, d.W, d.kh, d.kw, d.stride, d.pad, d.OH, d.OW, gx);
+           images_inner ? P : col_k(d) * P, images_inner ? g * P : P, long(n0), d.C, d.H, d.W, d.kh, d.kw, d.stride,
+           d.pad, d.OH, d.OW, gx);
     return;
   }
   if (images_inner) throw std::logic_error("col2im: a (K, G, P) column layout needs the CPU flavour");

@@ -41,8 +41,8 @@ Tensor mean_all(const Tensor& x);  // shape {1}
 
 // ---- activations and normalisation ----------------------------------------------------------
 // y = leaky_relu(x + bias[c], slope) * gain; bias (C) may be undefined. StyleGAN2's fused lrelu.
-// noise (N, 1, H, W), if defined, is added first, shared by the channels: bias_lrelu(add(x, noise),
-// bias) in one pass (StyleGAN2's noise injection).
+// noise (N or 1, 1, H, W), if defined, is added first, shared by the channels:
+// bias_lrelu(add(x, noise), bias) in one pass, the same sums (StyleGAN2's noise injection).
 Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope = 0.2f, float gain = 1.4142135623730951f,
                   const Tensor& noise = Tensor());
 // gy * (y > 0 ? gain : slope * gain): the leaky-ReLU backward, linear in gy (y is a constant).

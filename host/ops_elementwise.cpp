@@ -170,8 +170,8 @@ Tensor plane_dots(const Tensor& a, const Tensor& b) {
 // profile: binary_planes + reduce_sum_runs 971 -> 845 ms, plus 45 ms of mul_plane_sums).
 Tensor factor_grad(const Tensor& g, const Tensor& other, const Shape& target) {
   const Shape& gs = g.shape();
-  const bool per_plane = Runtime::get().flavor() == KernelFlavor::Cpu && other.shape() == gs && target.size() == gs.size() &&
-                         gs.size() >= 3 && ncs(gs).s >= 64 && ncs(target).s == 1 &&
+  const bool per_plane = Runtime::get().flavor() == KernelFlavor::Cpu && other.shape() == gs &&
+                         target.size() == gs.size() && gs.size() >= 3 && ncs(gs).s >= 64 && ncs(target).s == 1 &&
                          (target[0] == 1 || target[0] == gs[0]) && (target[1] == 1 || target[1] == gs[1]);
   return sum_to(per_plane ? plane_dots(g, other) : mul(g, other), target);
 }
@@ -415,7 +415,8 @@ Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope, float gain, 
   Tensor yc = y.detach();
   Shape bshape = bias.defined() ? bias.shape() : Shape{}, nshape = noise.defined() ? noise.shape() : Shape{};
   Shape xshape = x.shape();
-  return record(y, "bias_lrelu", {x, bias, noise}, [yc, slope, gain, bshape, nshape, xshape](const Tensor& g, const std::vector<bool>& need) {
+  return record(y, "bias_lrelu", {x, bias, noise},
+                [yc, slope, gain, bshape, nshape, xshape](const Tensor& g, const std::vector<bool>& need) {
     Shape per_c(xshape.size(), 1);
     per_c[1] = xshape[1];
     Tensor gx, gb;

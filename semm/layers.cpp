@@ -110,17 +110,15 @@ Tensor modulated_conv(const Params& p, const Tensor& x, const Tensor& style, boo
   return conv2d(xm, w, Tensor(), 1, int(k / 2));
 }
 
-Tensor noise_injection(const Params& p, const Tensor& x, const Tensor& noise) {
-  return add(x, mul(reshape(p["weight"], {1, 1, 1, 1}), noise));
-}
+Tensor noise_term(const Params& p, const Tensor& noise) { return mul(reshape(p["weight"], {1, 1, 1, 1}), noise); }
+Tensor noise_injection(const Params& p, const Tensor& x, const Tensor& noise) { return add(x, noise_term(p, noise)); }
 
 Tensor styled_conv(const Params& p, const Tensor& x, const Tensor& style, const Tensor& noise, bool upsample) {
   Tensor h = modulated_conv(p.sub("conv"), x, style, true, upsample);
   // noise_injection and the activation in one pass over h, the same sums in the same order
   // (paper-config training iteration, serialised profile: binary_planes 739 -> 593 ms, the
   // activation's kernel 353 -> 332)
-  Tensor nz = mul(reshape(p.sub("noise")["weight"], {1, 1, 1, 1}), noise);
-  return bias_lrelu(h, p.sub("activate")["bias"], 0.2f, 1.4142135623730951f, nz);
+  return bias_lrelu(h, p.sub("activate")["bias"], 0.2f, 1.4142135623730951f, noise_term(p.sub("noise"), noise));
 }
 
 Tensor to_rgb(const Params& p, const Tensor& x, const Tensor& style, const Tensor& skip) {

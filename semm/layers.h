@@ -54,7 +54,8 @@ Tensor resblock(const Params& p, const Tensor& x, const std::vector<float>& blur
 
 // ModulatedConv2d with SEMM's style-independent demodulation (§2.6).
 Tensor modulated_conv(const Params& p, const Tensor& x, const Tensor& style, bool demodulate, bool upsample);
-Tensor noise_injection(const Params& p, const Tensor& x, const Tensor& noise);
+Tensor noise_injection(const Params& p, const Tensor& x, const Tensor& noise);  // x + noise_term
+Tensor noise_term(const Params& p, const Tensor& noise);  // weight * noise
 Tensor styled_conv(const Params& p, const Tensor& x, const Tensor& style, const Tensor& noise, bool upsample);
 Tensor to_rgb(const Params& p, const Tensor& x, const Tensor& style, const Tensor& skip = Tensor());
 Tensor generator_modulation(const Params& p, const Tensor& x, const Tensor& style);
