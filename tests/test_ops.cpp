@@ -199,7 +199,8 @@ std::vector<OpCase> table() {
     int n, c, h, w, o, k, s, p;
   };
   for (CS q : {CS{2, 3, 7, 6, 5, 3, 1, 1}, CS{1, 1, 17, 17, 3, 3, 2, 0}, CS{2, 4, 9, 9, 3, 5, 1, 2},
-               CS{3, 3, 5, 5, 2, 1, 1, 0}, CS{1, 2, 8, 8, 3, 3, 2, 1}, CS{2, 1, 4, 4, 1, 1, 2, 0}}) {
+               CS{3, 3, 5, 5, 2, 1, 1, 0}, CS{1, 2, 8, 8, 3, 3, 2, 1}, CS{2, 1, 4, 4, 1, 1, 2, 0},
+               CS{2, 2, 5, 3, 9, 1, 1, 0}}) {  // (1x1 from few channels, as the 2-channel input layer)
     std::string nm = "conv2d_c" + std::to_string(q.c) + "_k" + std::to_string(q.k) + "_s" + std::to_string(q.s) + "_p" +
                      std::to_string(q.p) + "_" + std::to_string(q.h) + "x" + std::to_string(q.w);
     OpCase cv{nm, {{q.n, q.c, q.h, q.w}, {q.o, q.c, q.k, q.k}},
