@@ -237,6 +237,15 @@ TEST_CASE("tape: gradients summed in place leave tensors the sweep does not own 
   backward(y, gy);
   CHECK(x.grad().to_host() == std::vector<float>{8.f, 2.f, 12.f, 7.f});  // 2 + 3 + 2x + 1
   CHECK(gy.to_host() == std::vector<float>{1.f, 1.f, 1.f, 1.f});
+  x.zero_grad();
+  // a requested intermediate's gradient (h) and the caller's grad_out through two uses of x come
+  // out as they were
+  Tensor h = ops::scale(x, 2.f);
+  std::vector<Tensor> gs = grad({ops::sum_all(ops::scale(h, 3.f))}, {h, x});
+  CHECK(gs[0].to_host() == std::vector<float>{3.f, 3.f, 3.f, 3.f});
+  CHECK(gs[1].to_host() == std::vector<float>{6.f, 6.f, 6.f, 6.f});
+  backward(ops::lincomb(ops::bias_lrelu(x, Tensor()), x, 0.5f, 0.5f), go);
+  CHECK(go.to_host() == std::vector<float>{0.5f, 1.f, -1.f, 2.f});
 }
 
 TEST_CASE("end to end: a conv net trained by Adam lowers its loss, deterministically") {
