@@ -30,8 +30,9 @@ bool conv2d_forward_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem w, cl_mem y);
 bool conv2d_backward_data_direct_cpu(const ConvDesc& d, cl_mem gy, cl_mem w, cl_mem gx);
 bool conv2d_backward_weight_direct_cpu(const ConvDesc& d, cl_mem x, cl_mem gy, cl_mem gw);
 // 3x3 kernels: stride 1 with zero pad 1 or 0 for all three; stride 2 (pad 1 or 0) for the
-// forward and the weight gradient, pad 0 for the input gradient of at most 64 channels (more
-// stay with GEMM + col2im).
+// forward and the weight gradient, pad 0 for the input gradient of at most 64 channels; from 128
+// channels 4 x 4 gy planes on 16-float devices (one GEMM over the images), the rest declined to
+// GEMM + col2im.
 
 // The layout passes around those kernels, exposed for bench_kernels (memory-bound cases).
 namespace detail {

@@ -355,8 +355,9 @@ TEST_CASE("the stride-2 input gradient as one GEMM over the images takes every s
   const int was = detail::set_conv_s2t_small(2);
   std::vector<ConvCase> cases = conv_cases();
   cases.push_back({5, 130, 300, 9, 9, 0, 2});  // 4 x 4 gy from 128 channels (the default), 80 columns
-  // ... 9C >= 4096 rows: one image (16 columns) would take K chunks of 288, nine (144) one chunk
-  cases.push_back({9, 456, 520, 9, 9, 0, 2});
+  // ... 9C >= 8192 rows (solved as C^T: 8192 columns there): one image (16 columns) would take
+  // K chunks of 288 (the GEMM's few-rows rule), nine (144) one chunk; whole_k keeps them alike
+  cases.push_back({9, 912, 300, 9, 9, 0, 2});
   for (const ConvCase& c : cases) {
     if (c.stride != 2) continue;
     const ConvDesc d = conv_desc(c);
