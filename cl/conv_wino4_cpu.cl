@@ -30,6 +30,7 @@
 #define TB (16 * VT)  // tiles per job
 #include "wino_gemm_cpu.cl"
 #include "wino4_transforms_cpu.cl"
+#include "stream_store.cl"
 
 // pairs: (a0 a1 b0 b1 a2 a3 b2 b3 ..), from lane 8 on for P1 (SV_LO / SV_HI: cl/wino_gemm_cpu.cl)
 #define SV_P0(a, b) __builtin_shufflevector(a, b, 0, 1, 16, 17, 2, 3, 18, 19, 4, 5, 20, 21, 6, 7, 22, 23)
@@ -156,8 +157,10 @@ void wino4_weights(int INC, int OUTC, int OBN, int flip, __global const float* w
 
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int OBN, int nobg, int OBC,
-                __global const float* xq, __global const float* up, __global float* scratch, __global float* y) {
+                __global const float* xq, __global const float* up, __global float* scratch, __global float* y,
+                int nt) {
   const int item = get_global_id(0), nitems = get_global_size(0);
+  nt = nt && ((ulong)y & 63) == 0;
   const int H = 4 * TH, W = 4 * TW, T = TH * TW, eoff = EOFF(TH, TW);
   const int16 lane = (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   __global float* vs = scratch + (long)item * (36 * C * TB + 36 * OBC * RO * TB);
@@ -339,10 +342,17 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
               for (int i = 0; i < 4; ++i) {
                 const float16 ab0 = SV_LO(q[i][0], q[i][1]), ab1 = SV_HI(q[i][0], q[i][1]);
                 const float16 cd0 = SV_LO(q[i][2], q[i][3]), cd1 = SV_HI(q[i][2], q[i][3]);
-                vstore16(SV_P0(ab0, cd0), 0, yq[0] + i * W);
-                vstore16(SV_P1(ab0, cd0), 0, yq[1] + i * W);
-                vstore16(SV_P0(ab1, cd1), 0, yq[2] + i * W);
-                vstore16(SV_P1(ab1, cd1), 0, yq[3] + i * W);
+                if (nt) {  // whole aligned lines (W a multiple of 16, y 64-byte aligned)
+                  NT_STORE16(SV_P0(ab0, cd0), yq[0] + i * W);
+                  NT_STORE16(SV_P1(ab0, cd0), yq[1] + i * W);
+                  NT_STORE16(SV_P0(ab1, cd1), yq[2] + i * W);
+                  NT_STORE16(SV_P1(ab1, cd1), yq[3] + i * W);
+                } else {
+                  vstore16(SV_P0(ab0, cd0), 0, yq[0] + i * W);
+                  vstore16(SV_P1(ab0, cd0), 0, yq[1] + i * W);
+                  vstore16(SV_P0(ab1, cd1), 0, yq[2] + i * W);
+                  vstore16(SV_P1(ab1, cd1), 0, yq[3] + i * W);
+                }
               }
             } else {
               float qs[4][4][16];
@@ -362,4 +372,5 @@ void wino4_fwd(int C, int OUTC, int TH, int TW, int PQ, int nblk, int total, int
       }
     }
   }
+  if (nt) NT_FENCE();
 }

@@ -15,6 +15,7 @@
 #endif
 
 #include "wino4_transforms_cpu.cl"
+#include "stream_store.cl"
 
 // (o0 .. o5) = A (g0 .. g3), A = [1 0 0 0; 1 1 1 1; 1 -1 1 -1; 1 2 4 8; 1 -2 4 -8; 0 0 0 1]
 #define WINO4G_A(g0, g1, g2, g3, o0, o1, o2, o3, o4, o5) \
@@ -56,7 +57,7 @@
 // pixels two 8 x 8 transposes in registers (channels c0 .. c0 + 7 and c0 + 8 .. c0 + 15).
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void to_channels_last(int C, int SH, int SW, int off, int PH, int PW, int CP, __global const float* src,
-                      __global float* dst) {
+                      __global float* dst, int nt) {
   const int yy = get_global_id(0), n = get_global_id(1), c0 = 16 * get_global_id(2);
   const int sy = yy - off;
   const bool row = sy >= 0 && sy < SH;
@@ -64,6 +65,7 @@ void to_channels_last(int C, int SH, int SW, int off, int PH, int PW, int CP, __
   __global const float* s0 = src + (((long)n * C + c0) * SH + sy) * SW;
   const long cs = (long)SH * SW;  // channel stride
   const bool full = row && c0 + 16 <= C;
+  nt = nt && ((ulong)dst & 63) == 0;
   for (int x0 = 0; x0 < PW; x0 += 8) {
     const int sx0 = x0 - off;
     float8 r[2][8];
@@ -84,7 +86,10 @@ void to_channels_last(int C, int SH, int SW, int off, int PH, int PW, int CP, __
     }
     TRANSPOSE8(r[0])
     TRANSPOSE8(r[1])
-    if (x0 + 8 <= PW) {
+    if (x0 + 8 <= PW && nt) {  // each pixel's 16 channels one whole line (dst 64-byte aligned)
+#pragma unroll
+      for (int j = 0; j < 8; ++j) NT_STORE16(((float16)(r[0][j], r[1][j])), d + (long)(x0 + j) * CP);
+    } else if (x0 + 8 <= PW) {
 #pragma unroll
       for (int j = 0; j < 8; ++j) {
         vstore8(r[0][j], 0, d + (long)(x0 + j) * CP);
@@ -97,6 +102,7 @@ void to_channels_last(int C, int SH, int SW, int off, int PH, int PW, int CP, __
       }
     }
   }
+  if (nt) NT_FENCE();
 }
 
 // Per job (TB consecutive tiles t of the flattened (image, tile row, tile column) order, TB a

@@ -1,3 +1,5 @@
+#include "stream_store.cl"
+
 // Elementwise kernels. Each work-item handles `chunk` consecutive elements: the CPU flavour
 // launches few work-items (work-group size 1) with long chunks that LLVM vectorises, the GPU
 // flavour one element per work-item in work-groups of 256. Broadcasting is over (N, C, S=H*W).
@@ -23,9 +25,26 @@ inline float unary_op(int op, float x, float a, float b) {
   }
 }
 
-__kernel void unary(int op, long n, int chunk, __global const float* x, __global float* y, float a, float b) {
+// nt: streaming stores (cl/stream_store.cl) for the common ops, the rest as before
+#define U_AF(s, w) (LD##w(x, s) * a + b)
+#define U_SQ(s, w) (LD##w(x, s) * LD##w(x, s))
+#define U_CL(s, w) fmin(fmax(LD##w(x, s), a), b)
+#define U_AB(s, w) fabs(LD##w(x, s))
+__kernel void unary(int op, long n, int chunk, __global const float* x, __global float* y, float a, float b, int nt) {
   long i0 = (long)get_global_id(0) * chunk;
   long i1 = min(i0 + chunk, n);
+  if (nt && i0 < i1 && (op == U_AFFINE || op == U_SQUARE || op == U_CLAMP || op == U_ABS)) {
+    x += i0, y += i0;
+    const int m = (int)(i1 - i0);
+    switch (op) {
+      case U_AFFINE: STREAM_OUT(y, m, 1, U_AF) break;
+      case U_SQUARE: STREAM_OUT(y, m, 1, U_SQ) break;
+      case U_CLAMP: STREAM_OUT(y, m, 1, U_CL) break;
+      default: STREAM_OUT(y, m, 1, U_AB)
+    }
+    NT_FENCE();
+    return;
+  }
   // the common ops get their own loops so each is a plain vectorisable stream
   switch (op) {
     case U_AFFINE: for (long i = i0; i < i1; ++i) y[i] = x[i] * a + b; break;
@@ -91,10 +110,20 @@ __kernel void bias_lrelu(long n, int chunk, int C, int S, __global const float* 
 // Plane-wise form of `binary` for operands that are full or broadcast whole (N, C) planes:
 // each work-item handles planes [p0, p1) of S contiguous elements, so the inner loop is a plain
 // vectorisable stream. xs / ys: 1 = the operand is full along S, 0 = one value per plane.
+#define BP_ADD(s, w) (LD##w(xp, s) + LD##w(yp, s))
+#define BP_SUB(s, w) (LD##w(xp, s) - LD##w(yp, s))
+#define BP_MUL(s, w) (LD##w(xp, s) * LD##w(yp, s))
+#define BP_AXPBY(s, w) (a * LD##w(xp, s) + b * LD##w(yp, s))
+#define BP_DIV(s, w) (LD##w(xp, s) / LD##w(yp, s))
+#define BP_LRG(s, w) (LD##w(xp, s) * SEL##w(LD##w(yp, s) > 0.f, a, b))
+#define BP_XADD(s, w) (LD##w(xp, s) + v)
+#define BP_XMUL(s, w) (LD##w(xp, s) * v)
+#define BP_YADD(s, w) (u + LD##w(yp, s))
+#define BP_YMUL(s, w) (u * LD##w(yp, s))
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void binary_planes(int op, long planes, int chunk, int C, int S,
                             __global const float* x, long xsN, long xsC, int xs,
                             __global const float* y, long ysN, long ysC, int ys,
-                            __global float* out, float a, float b) {
+                            __global float* out, float a, float b, int nt) {
   long p0 = (long)get_global_id(0) * chunk;
   long p1 = min(p0 + chunk, planes);
   for (long p = p0; p < p1; ++p) {
@@ -104,26 +133,26 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void binary_planes(int o
     __global float* o = out + p * S;
     if (xs && ys) {
       switch (op) {
-        case B_ADD: for (int s = 0; s < S; ++s) o[s] = xp[s] + yp[s]; break;
-        case B_SUB: for (int s = 0; s < S; ++s) o[s] = xp[s] - yp[s]; break;
-        case B_MUL: for (int s = 0; s < S; ++s) o[s] = xp[s] * yp[s]; break;
-        case B_AXPBY: for (int s = 0; s < S; ++s) o[s] = a * xp[s] + b * yp[s]; break;
-        case B_DIV: for (int s = 0; s < S; ++s) o[s] = xp[s] / yp[s]; break;
-        case B_LRELU_GRAD: for (int s = 0; s < S; ++s) o[s] = xp[s] * (yp[s] > 0.f ? a : b); break;
+        case B_ADD: STREAM_OUT(o, S, nt, BP_ADD) break;
+        case B_SUB: STREAM_OUT(o, S, nt, BP_SUB) break;
+        case B_MUL: STREAM_OUT(o, S, nt, BP_MUL) break;
+        case B_AXPBY: STREAM_OUT(o, S, nt, BP_AXPBY) break;
+        case B_DIV: STREAM_OUT(o, S, nt, BP_DIV) break;
+        case B_LRELU_GRAD: STREAM_OUT(o, S, nt, BP_LRG) break;
         default: for (int s = 0; s < S; ++s) o[s] = binary_op(op, xp[s], yp[s], a, b);
       }
     } else if (xs) {
       float v = yp[0];
       switch (op) {
-        case B_ADD: for (int s = 0; s < S; ++s) o[s] = xp[s] + v; break;
-        case B_MUL: for (int s = 0; s < S; ++s) o[s] = xp[s] * v; break;
+        case B_ADD: STREAM_OUT(o, S, nt, BP_XADD) break;
+        case B_MUL: STREAM_OUT(o, S, nt, BP_XMUL) break;
         default: for (int s = 0; s < S; ++s) o[s] = binary_op(op, xp[s], v, a, b);
       }
     } else if (ys) {
       float u = xp[0];
       switch (op) {
-        case B_ADD: for (int s = 0; s < S; ++s) o[s] = u + yp[s]; break;
-        case B_MUL: for (int s = 0; s < S; ++s) o[s] = u * yp[s]; break;
+        case B_ADD: STREAM_OUT(o, S, nt, BP_YADD) break;
+        case B_MUL: STREAM_OUT(o, S, nt, BP_YMUL) break;
         default: for (int s = 0; s < S; ++s) o[s] = binary_op(op, u, yp[s], a, b);
       }
     } else {
@@ -131,12 +160,17 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void binary_planes(int o
       for (int s = 0; s < S; ++s) o[s] = v;
     }
   }
+  if (nt) NT_FENCE();
 }
 
 // Plane-wise bias + leaky ReLU: one bias value per (n, c) plane (and the noise as in bias_lrelu).
+#define BL_NOISE(s, w) bl_act##w((LD##w(xp, s) + LD##w(np, s)) + bv, slope, gain)
+#define BL_PLAIN(s, w) bl_act##w(LD##w(xp, s) + bv, slope, gain)
+inline float bl_act1(float v, float slope, float gain) { return (v > 0.f ? v : v * slope) * gain; }
+inline float16 bl_act16(float16 v, float slope, float gain) { return select(v * slope, v, v > 0.f) * gain; }
 __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bias_lrelu_planes(long planes, int chunk, int C, int S, __global const float* x,
                                 __global const float* bias, int has_bias, __global const float* noise,
-                                int has_noise, long NSN, float slope, float gain, __global float* y) {
+                                int has_noise, long NSN, float slope, float gain, __global float* y, int nt) {
   long p0 = (long)get_global_id(0) * chunk;
   long p1 = min(p0 + chunk, planes);
   for (long p = p0; p < p1; ++p) {
@@ -145,17 +179,12 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void bias_lrelu_planes(l
     __global float* yp = y + p * S;
     if (has_noise) {
       __global const float* np = noise + (p / C) * NSN;
-      for (int s = 0; s < S; ++s) {
-        float v = (xp[s] + np[s]) + bv;
-        yp[s] = (v > 0.f ? v : v * slope) * gain;
-      }
+      STREAM_OUT(yp, S, nt, BL_NOISE)
       continue;
     }
-    for (int s = 0; s < S; ++s) {
-      float v = xp[s] + bv;
-      yp[s] = (v > 0.f ? v : v * slope) * gain;
-    }
+    STREAM_OUT(yp, S, nt, BL_PLAIN)
   }
+  if (nt) NT_FENCE();
 }
 
 // A block copy: rows of `len` floats from src (row pitch sp, first element so) to dst (pitch dp,

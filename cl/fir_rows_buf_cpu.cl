@@ -19,6 +19,8 @@
 //                  as they are stored.
 // Host limits (so that every read stays in the row): pads 0 .. 16; rows of at most 160 columns
 // (down 2: 96).
+#include "stream_store.cl"
+
 #define ROW 512
 #define OFF 16
 // the input row of vertical tap ky for output row oy, or -1 (up 2: the zero rows in between)
@@ -32,7 +34,7 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows_buf(long r
                                                                           __global const float* x, int H, int W,
                                                                           int px0, int py0, int OH, int OW,
                                                                           __global float* y,
-                                                                          __global const float* sep) {
+                                                                          __global const float* sep, int nt) {
   const long r0 = (long)get_global_id(0) * chunk, r1 = min(r0 + chunk, rows);
   float wa[FIR_KH], wb[FIR_KW];
 #pragma unroll
@@ -117,8 +119,12 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows_buf(long r
     }
 #else
     if (OW >= 16) {
-      for (int o = 0; o < OW; o += 16) {
+      const int a0 = nt ? TO_LINE(yr) : 0;  // streaming: the blocks after the first from a line start
+      for (int o = 0; o < OW; o = o == 0 && a0 > 0 ? a0 : o + 16) {
         const int ox = min(o, OW - 16);
+        // lanes [k0, k1) are this block's own: the head block stops at a0, a shifted last block
+        // starts after what the block before wrote (both only with streaming stores)
+        const int k0 = nt ? o - ox : 0, k1 = nt && o == 0 && a0 > 0 ? min(a0, 16) : 16;
         float16 acc = (float16)(0.f);
 #pragma unroll
         for (int k = 0; k < FIR_KW; ++k)
@@ -127,7 +133,8 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows_buf(long r
 #else
           acc += wb[k] * vload16(0, v + OFF - px0 + ox + k);
 #endif
-        vstore16(acc, 0, yr + ox);
+        if (k0 > 0 || k1 < 16) ST16_LANES(acc, yr + ox, k0, k1)
+        else ST16(acc, yr + ox, nt)
       }
     } else {
       for (int ox = 0; ox < OW; ++ox) {
@@ -144,4 +151,5 @@ __kernel __attribute__((reqd_work_group_size(1, 1, 1))) void fir_rows_buf(long r
     }
 #endif
   }
+  if (nt) NT_FENCE();
 }

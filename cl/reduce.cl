@@ -1,3 +1,5 @@
+#include "stream_store.cl"
+
 // Sum of x (N, C, S) over the flagged axes into out (oN, oC, oS). Work-item (o, p) sums part p of
 // the R reduced elements of output o (P parts; the host then sums the parts). Gather form,
 // fixed order (deterministic), Kahan-compensated.
@@ -113,18 +115,21 @@ void reduce_sum_cols(long P, long R, int N, int C, int S, int rn, int rc, int oC
 // gp over the plane, in 16 Kahan lanes as reduce_sum_runs.
 __kernel __attribute__((reqd_work_group_size(1, 1, 1)))
 void lrelu_grad_plane_sums(long planes, int chunk, int S, __global const float* g, __global const float* y, float a,
-                           float b, __global float* gp, __global float* ps) {
+                           float b, __global float* gp, __global float* ps, int nt) {
   const long p0 = (long)get_global_id(0) * chunk, p1 = min(p0 + chunk, planes);
   for (long p = p0; p < p1; ++p) {
     __global const float* gs = g + p * S;
     __global const float* ys = y + p * S;
     __global float* os = gp + p * S;
+    // streaming stores where the plane starts a line (the Kahan lanes follow the plane's start)
+    const bool ntp = nt && ((ulong)os & 63) == 0;
     float16 sum = (float16)(0.f), comp = (float16)(0.f);
     float ts = 0.f, tc = 0.f;
     int s = 0;
     for (; s + 16 <= S; s += 16) {
       const float16 o = vload16(0, gs + s) * select((float16)(b), (float16)(a), vload16(0, ys + s) > 0.f);
-      vstore16(o, 0, os + s);
+      if (ntp) NT_STORE16(o, os + s);
+      else vstore16(o, 0, os + s);
       KAHAN16(sum, comp, o);
     }
     for (; s < S; ++s) {
@@ -136,6 +141,7 @@ void lrelu_grad_plane_sums(long planes, int chunk, int S, __global const float* 
     }
     ps[p] = lanes_total(sum, ts);
   }
+  if (nt) NT_FENCE();
 }
 
 // ps[p] = the sum over plane p of a * b (planes of S floats; each product rounded as binary_planes'

@@ -78,7 +78,8 @@ void conv3x3_winograd4(const Wino4Args& a) {
   BufferPtr scratch = rt.alloc(j.items * 36 * (size_t(a.INC) + OBC * a.ro) * TB * sizeof(float));
   if (a.tag) a.tag();
   launch(rt.kernel("conv_wino4_cpu", "wino4_fwd", opts + (raw ? " -DRAW=" + std::to_string(raw) : "")), {j.items}, {1}, a.INC, a.OUTC, TH, TW,
-         PQ, j.nblk, int(j.jobs), OBN, j.nobg, int(OBC), raw ? a.src : xq->mem(), up->mem(), scratch->mem(), a.out);
+         PQ, j.nblk, int(j.jobs), OBN, j.nobg, int(OBC), raw ? a.src : xq->mem(), up->mem(), scratch->mem(), a.out,
+         int(rt.stream_stores(size_t(a.N) * a.OUTC * a.H * a.W * sizeof(float))));
 }
 
 void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
@@ -88,8 +89,9 @@ void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
   const std::string opts = "-DRO=" + std::to_string(a.ro);
   cl_kernel kcl = rt.kernel("conv_wino4_grad_cpu", "to_channels_last", opts);
   BufferPtr xT = rt.alloc(size_t(a.N) * PH * PW * CP * sizeof(float));
+  const size_t xt_bytes = size_t(a.N) * PH * PW * CP * sizeof(float);
   launch(kcl, {size_t(PH), size_t(a.N), size_t(CP / 16)}, {1, 1, 1}, a.C, a.SH, a.SW, a.pad, PH, PW, CP, a.x,
-         xT->mem());
+         xT->mem(), int(rt.stream_stores(xt_bytes)));
   const long T = long(a.N) * TH * TW;
   const int tb = a.tb > 0 ? a.tb : kJobTiles;
   const int njobs = int(ceil_div(size_t(T), size_t(tb)));

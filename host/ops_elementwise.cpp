@@ -46,6 +46,13 @@ Shape broadcast_shape(const Shape& a, const Shape& b, const char* op) {
 
 // Planes per work-item of the plane-wise CPU kernels: about 64K floats each, at least 8 work-items
 // where there are planes enough.
+// True when `out` shares no buffer with the inputs (a fresh output, not an in-place update).
+static bool fresh_output(const Tensor& out, std::initializer_list<Tensor> inputs) {
+  for (const Tensor& t : inputs)
+    if (t.defined() && t.mem() == out.mem()) return false;
+  return true;
+}
+
 static long plane_chunk(long planes, long plane_size) {
   return std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + plane_size - 1) / plane_size));
 }
@@ -63,12 +70,14 @@ void binary_raw(int op, const Tensor& a, const Tensor& b, const Tensor& out, flo
   long n = long(out.numel());
   auto& rt = Runtime::get();
   rt.set_profile_tag([&] { return "op" + std::to_string(op) + " n" + std::to_string(n); });
+  // streaming stores for fresh outputs only (an in-place sum rewrites lines it has just read)
+  const int nt = int(fresh_output(out, {a, b}) && rt.stream_stores(size_t(n) * 4));
   if (rt.flavor() == KernelFlavor::Cpu && o.s >= 64) {
     // whole planes per work-item: contiguous, vectorisable inner loops
     long planes = long(o.n * o.c);
     long chunk = plane_chunk(planes, o.s);
     launch(rt.kernel("elementwise", "binary_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, op, planes,
-           int(chunk), int(o.c), int(o.s), a.mem(), xn, xc, int(xs), b.mem(), yn, yc, int(ys), out.mem(), p0, p1);
+           int(chunk), int(o.c), int(o.s), a.mem(), xn, xc, int(xs), b.mem(), yn, yc, int(ys), out.mem(), p0, p1, nt);
     return;
   }
   if (rt.flavor() == KernelFlavor::Cpu && o.s == 1 && o.c >= 64) {
@@ -78,7 +87,7 @@ void binary_raw(int op, const Tensor& a, const Tensor& b, const Tensor& out, flo
     long xr = x.n == o.n ? long(x.c) : 0, yr = y.n == o.n ? long(y.c) : 0;
     launch(rt.kernel("elementwise", "binary_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, op, planes,
            int(chunk), 1, int(o.c), a.mem(), xr, 0L, int(x.c == o.c), b.mem(), yr, 0L, int(y.c == o.c), out.mem(), p0,
-           p1);
+           p1, nt);
     return;
   }
   auto [global, local, chunk] = detail::elementwise_launch(n);
@@ -106,7 +115,8 @@ void unary_raw(int op, const Tensor& x, const Tensor& y, float a, float b) {
   long n = long(y.numel());
   Runtime::get().set_profile_tag([&] { return "op" + std::to_string(op) + " n" + std::to_string(n); });
   auto [global, local, chunk] = elementwise_launch(n);
-  launch(Runtime::get().kernel("elementwise", "unary"), {global}, {local}, op, n, chunk, x.mem(), y.mem(), a, b);
+  const int nt = int(fresh_output(y, {x}) && Runtime::get().stream_stores(size_t(n) * 4));
+  launch(Runtime::get().kernel("elementwise", "unary"), {global}, {local}, op, n, chunk, x.mem(), y.mem(), a, b, nt);
 }
 Tensor unary_new(int op, const Tensor& x, float a, float b) {
   Tensor y = Tensor::empty(x.shape());
@@ -406,7 +416,7 @@ Tensor bias_lrelu(const Tensor& x, const Tensor& bias, float slope, float gain, 
     long chunk = plane_chunk(planes, v.s);
     launch(rt.kernel("elementwise", "bias_lrelu_planes"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
            int(chunk), int(v.c), int(v.s), x.mem(), bias.defined() ? bias.mem() : x.mem(), int(bias.defined()), nz,
-           int(noise.defined()), nsn, slope, gain, y.mem());
+           int(noise.defined()), nsn, slope, gain, y.mem(), int(rt.stream_stores(size_t(n) * 4)));
   } else {
   auto [global, local, chunk] = detail::elementwise_launch(n);
   launch(Runtime::get().kernel("elementwise", "bias_lrelu"), {global}, {local}, n, chunk, int(v.c), int(v.s), x.mem(),
@@ -442,7 +452,8 @@ std::pair<Tensor, Tensor> lrelu_backward_plane_sums(const Tensor& gy, const Tens
   const long planes = long(v.n * v.c);
   const long chunk = plane_chunk(planes, v.s);
   launch(Runtime::get().kernel("reduce", "lrelu_grad_plane_sums"), {size_t((planes + chunk - 1) / chunk)}, {1}, planes,
-         int(chunk), int(v.s), gy.mem(), y.mem(), gain, slope * gain, out.mem(), ps.mem());
+         int(chunk), int(v.s), gy.mem(), y.mem(), gain, slope * gain, out.mem(), ps.mem(),
+         int(Runtime::get().stream_stores(size_t(out.numel()) * 4)));
   out = record(out, "lrelu_backward", {gy}, lrelu_backward_rule(y, slope, gain));
   ps = record(ps, "sum_to", {out}, sum_to_rule(gy.shape()));
   return {out, ps};

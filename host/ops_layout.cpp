@@ -86,9 +86,13 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
                              (sep.empty() ? "" : " -DFIR_SEP");
     const Tensor& taps = taps_on_device(kk);
     const size_t items = (size_t(rows) + chunk - 1) / chunk;
+    // streaming stores on the private-row kernel's down-1 rows only: in the training profile (in-run
+    // alternation, serialised launches) they cut its 128-wide rows from 52-72 to 17-52 ms per 3
+    // iterations, but made the up-2 rows 1.6-2.3x slower; the register kernel's rows, 0.78x
+    const int nt = int(up == 1 && down == 1 && Runtime::get().stream_stores(size_t(y.numel()) * 4));
     if (buf && !sep.empty())
       launch(Runtime::get().kernel("fir_rows_buf_cpu", "fir_rows_buf", opts), {items}, {1}, rows, int(chunk), x.mem(), H,
-             W, px0, py0, OH, OW, y.mem(), taps_on_device(sep).mem());
+             W, px0, py0, OH, OW, y.mem(), taps_on_device(sep).mem(), nt);
     else
       launch(Runtime::get().kernel("resample", "fir_rows", opts), {items}, {1}, rows, int(chunk), x.mem(), H, W,
              taps.mem(), px0, py0, OH, OW, y.mem(), sep.empty() ? taps.mem() : taps_on_device(sep).mem());

@@ -251,6 +251,17 @@ Runtime::Runtime(const std::string& spec) {
     const long l3 = sysconf(_SC_LEVEL3_CACHE_SIZE);
     if (l3 > 0) l3_bytes_ = size_t(l3);
   }
+  // Streaming stores: outputs from 16 MiB (in-run alternation on the 2-core Xeon: 8 MB ran alike,
+  // 2 MB slower, 32 MB and up faster; cl/stream_store.cl)
+  // (every buffer and sub-buffer origin 64-byte aligned: whole lines)
+  nt_ok_ = info_.is_cpu && info_.platform_name.find("Portable Computing Language") != std::string::npos &&
+           align_bits >= 512;
+  if (const char* e = std::getenv("SEMM_NT_MIN_BYTES")) {
+    const std::string v = e;
+    if (v == "off") nt_min_bytes_ = ~size_t(0);
+    else if (!v.empty() && v.find_first_not_of("0123456789") == std::string::npos) nt_min_bytes_ = std::stoull(v);
+    else if (!v.empty()) throw std::runtime_error("SEMM_NT_MIN_BYTES must be a byte count or 'off', got '" + v + "'");
+  }
   const char* quiet = std::getenv("SEMM_QUIET");
   verbose_ = !(quiet && *quiet && std::string(quiet) != "0");
   if (verbose_)
@@ -306,7 +317,8 @@ cl_program Runtime::compile(const std::string& label, const std::string& source,
   // PoCL's clang warns at every float16 call on AVX2 ("changes the ABI"); these are calls inside
   // one kernel binary, so the ABI never meets other code. #line keeps the build log's line numbers.
   const bool pocl = info_.platform_name.find("Portable Computing Language") != std::string::npos;
-  const std::string full = pocl ? "#pragma clang diagnostic ignored \"-Wpsabi\"\n#line 1\n" + source : source;
+  const std::string nt = nt_ok_ ? "#define SEMM_NT 1\n" : "";
+  const std::string full = pocl ? nt + "#pragma clang diagnostic ignored \"-Wpsabi\"\n#line 1\n" + source : source;
   const char* text = full.c_str();
   size_t len = full.size();
   cl_int err = CL_SUCCESS;

@@ -91,6 +91,12 @@ class Runtime {
   size_t l3_bytes() const { return l3_bytes_; }
   void set_flavor(KernelFlavor f) { flavor_ = f; }
   bool verbose() const { return verbose_; }
+  // Whether a kernel writing `bytes` of fresh output should use streaming stores (cl/stream_store.cl):
+  // PoCL CPU devices only, outputs of at least SEMM_NT_MIN_BYTES (16 MiB by default; "off"
+  // disables). Tests lower the bound to cover the path on small shapes.
+  bool stream_stores(size_t bytes) const { return nt_ok_ && flavor_ == KernelFlavor::Cpu && bytes >= nt_min_bytes_; }
+  void set_stream_store_min_bytes(size_t bytes) { nt_min_bytes_ = bytes; }
+  size_t stream_store_min_bytes() const { return nt_min_bytes_; }
 
   // A kernel from cl/<program>.cl built with the given -D options; built once per process
   // per (device, driver, options) and cached.
@@ -135,6 +141,8 @@ class Runtime {
   int simd_ = 16;
   size_t l2_bytes_ = size_t(1) << 20, l3_bytes_ = 0;
   bool verbose_ = true;
+  bool nt_ok_ = false;
+  size_t nt_min_bytes_ = size_t(16) << 20;
   bool profiling_ = false;
   bool profile_shapes_ = false;
   std::string profile_tag_;
