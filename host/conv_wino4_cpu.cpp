@@ -88,8 +88,8 @@ void conv3x3_winograd4_weight_grad(const Wino4GradArgs& a) {
   const int CP = int(round_up(size_t(a.C), 16));
   const std::string opts = "-DRO=" + std::to_string(a.ro);
   cl_kernel kcl = rt.kernel("conv_wino4_grad_cpu", "to_channels_last", opts);
-  BufferPtr xT = rt.alloc(size_t(a.N) * PH * PW * CP * sizeof(float));
   const size_t xt_bytes = size_t(a.N) * PH * PW * CP * sizeof(float);
+  BufferPtr xT = rt.alloc(xt_bytes);
   launch(kcl, {size_t(PH), size_t(a.N), size_t(CP / 16)}, {1, 1, 1}, a.C, a.SH, a.SW, a.pad, PH, PW, CP, a.x,
          xT->mem(), int(rt.stream_stores(xt_bytes)));
   const long T = long(a.N) * TH * TW;

@@ -44,8 +44,6 @@ Shape broadcast_shape(const Shape& a, const Shape& b, const char* op) {
   return out;
 }
 
-// Planes per work-item of the plane-wise CPU kernels: about 64K floats each, at least 8 work-items
-// where there are planes enough.
 // True when `out` shares no buffer with the inputs (a fresh output, not an in-place update).
 static bool fresh_output(const Tensor& out, std::initializer_list<Tensor> inputs) {
   for (const Tensor& t : inputs)
@@ -53,6 +51,8 @@ static bool fresh_output(const Tensor& out, std::initializer_list<Tensor> inputs
   return true;
 }
 
+// Planes per work-item of the plane-wise CPU kernels: about 64K floats each, at least 8 work-items
+// where there are planes enough.
 static long plane_chunk(long planes, long plane_size) {
   return std::max<long>(1, std::min<long>(std::max<long>(1, planes / 8), (65536 + plane_size - 1) / plane_size));
 }

@@ -86,9 +86,9 @@ Tensor upfirdn2d_impl(const Tensor& x, const Tensor& kdev, const std::vector<flo
                              (sep.empty() ? "" : " -DFIR_SEP");
     const Tensor& taps = taps_on_device(kk);
     const size_t items = (size_t(rows) + chunk - 1) / chunk;
-    // streaming stores on the private-row kernel's down-1 rows only: in the training profile (in-run
-    // alternation, serialised launches) they cut its 128-wide rows from 52-72 to 17-52 ms per 3
-    // iterations, but made the up-2 rows 1.6-2.3x slower; the register kernel's rows, 0.78x
+    // streaming stores on the private-row kernel's down-1 rows only. Training profile, serialised
+    // launches, per 3 iterations: inputs 128, 64 and 32 wide 24-72 -> 17-52 ms, 129 and 65 wide
+    // 19-50 -> 24-55 ms (a net gain); its up-2 rows 1.6-2.3x slower, the register kernel's 0.78x
     const int nt = int(up == 1 && down == 1 && Runtime::get().stream_stores(size_t(y.numel()) * 4));
     if (buf && !sep.empty())
       launch(Runtime::get().kernel("fir_rows_buf_cpu", "fir_rows_buf", opts), {items}, {1}, rows, int(chunk), x.mem(), H,

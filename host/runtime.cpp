@@ -251,9 +251,9 @@ Runtime::Runtime(const std::string& spec) {
     const long l3 = sysconf(_SC_LEVEL3_CACHE_SIZE);
     if (l3 > 0) l3_bytes_ = size_t(l3);
   }
-  // Streaming stores: outputs from 16 MiB (in-run alternation on the 2-core Xeon: 8 MB ran alike,
-  // 2 MB slower, 32 MB and up faster; cl/stream_store.cl)
-  // (every buffer and sub-buffer origin 64-byte aligned: whole lines)
+  // Streaming stores (cl/stream_store.cl) for outputs from 16 MiB: a standalone test alternating
+  // both on the 2-core Xeon ran 8 MB alike, 2 MB slower, 32 MB and up faster. Every buffer and
+  // sub-buffer origin must start a 64-byte line.
   nt_ok_ = info_.is_cpu && info_.platform_name.find("Portable Computing Language") != std::string::npos &&
            align_bits >= 512;
   if (const char* e = std::getenv("SEMM_NT_MIN_BYTES")) {
