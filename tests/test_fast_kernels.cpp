@@ -31,20 +31,7 @@ struct ConvCase {
   int stride = 1;
 };
 
-ConvDesc conv_desc(const ConvCase& c) {
-  ConvDesc d;
-  d.N = c.N;
-  d.C = c.C;
-  d.H = c.H;
-  d.W = c.W;
-  d.O = c.O;
-  d.kh = d.kw = 3;
-  d.stride = c.stride;
-  d.pad = c.pad;
-  d.OH = (c.H + 2 * c.pad - 3) / c.stride + 1;
-  d.OW = (c.W + 2 * c.pad - 3) / c.stride + 1;
-  return d;
-}
+ConvDesc conv_desc(const ConvCase& c) { return make_conv_desc(c.N, c.C, c.H, c.W, c.O, 3, 3, c.stride, c.pad); }
 
 // Compares got with ref (sum of |terms| in scale) for dot products of length K.
 int compare(const std::vector<float>& got, const std::vector<double>& ref, const std::vector<double>& scale, long K,

@@ -52,7 +52,11 @@ void check_same(const char* what, const std::function<Tensor()>& op) {
 
 TEST_CASE("streaming stores: elementwise kernels give the same bits") {
   NoGrad ng;
-  if (!Runtime::get().stream_stores(0)) MESSAGE("this device takes no streaming stores: both runs are plain");
+  auto& rt = Runtime::get();
+  const size_t was = rt.stream_store_min_bytes();
+  rt.set_stream_store_min_bytes(0);
+  if (!rt.stream_stores(1)) MESSAGE("this device takes no streaming stores: both runs are plain");
+  rt.set_stream_store_min_bytes(was);
   std::mt19937 g(7);
   for (int S : {65, 100, 263, 1024})
     for (int C : {1, 3, 17}) {
